@@ -1,0 +1,53 @@
+"""ament_python / pip packaging for the usv_control ROS 2 package.
+
+The PyPI ROS wheels are an extra (``.[ros-wheels]``) so that a robot with an apt ROS Jazzy
+install (where rclpy and the messages come from the system) is not shadowed by them.
+"""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "usv_control"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["usv_control", "usv_control.*", "usv_sim", "usv_sim.*",
+                                    "usv_msgs_py", "usv_msgs_py.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+    ],
+    python_requires=">=3.10",
+    install_requires=[
+        "numpy>=1.24",
+        "scipy>=1.10",
+        "matplotlib>=3.6",
+        "PyYAML>=6.0",
+        "rosbags>=0.11.9",
+        "mcap>=1.1",
+        "mcap-ros2-support>=0.5",
+    ],
+    extras_require={
+        "ros-wheels": [
+            "ros-jazzy-rclpy==7.1.6",
+            "ros-jazzy-common-interfaces==5.3.6",
+            "ros-jazzy-rmw-fastrtps-cpp==8.4.3",
+        ],
+        "dev": ["pytest>=8", "ruff>=0.5"],
+    },
+    zip_safe=True,
+    maintainer="usv_control maintainers",
+    maintainer_email="usv-control@example.org",
+    description="RBF-FTFOSMC fixed-time trajectory tracking for USVs (ROS 2 Jazzy)",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "usv = usv_control.cli:main",
+        ],
+    },
+)

@@ -1,0 +1,184 @@
+"""Controllers: start-up values of spec §4.7, plant inversion, options, closed loops."""
+
+import numpy as np
+import pytest
+
+from usv_control.controllers import (
+    Afntsmc,
+    AfntsmcGains,
+    Compensation,
+    ControllerConfig,
+    controller_config,
+    make_controller,
+)
+from usv_control.params import ParamError
+from usv_control.rbf import RbfConfig, RbfEstimator
+from usv_control.trajectories import Circle
+from usv_sim.cybership2 import CyberShip2
+from usv_sim.disturbance import PaperDisturbance
+from usv_sim.kinematics import rotation, skew_yaw
+
+DT = 1e-3
+REF = Circle()
+
+
+def first_command(**values):
+    c = make_controller(controller_config({"controller": "ftfosmc", **values}), DT)
+    r = REF.sample(0.0)
+    return c.step(0.0, np.zeros(3), np.zeros(3), r.x_r, r.x_r_dot, r.x_r_ddot)
+
+
+def test_start_up_command_matches_spec_section_4_7():
+    # literal RL initialisation gives the impulsive start the spec measured
+    rl_r1 = first_command(**{"ftfosmc_options.initialisation": "rl"})
+    assert rl_r1 == pytest.approx([12764, 16718, 542], rel=2e-3)
+    rl_r2 = first_command(**{"ftfosmc_options.initialisation": "rl",
+                             "ftfosmc_options.reading": "R2"})
+    assert rl_r2 == pytest.approx([1.32e5, 1.73e5, 5.6e3], rel=1e-2)
+    caputo = first_command()
+    assert caputo == pytest.approx([2.6, 0.06, 0.14], abs=0.025)  # spec gives 2 digits
+
+
+def closed_loop(config: ControllerConfig, duration: float, disturbance_scale: float = 1.0):
+    plant = CyberShip2()
+    dist = PaperDisturbance(scale=disturbance_scale)
+    c = make_controller(config, DT)
+    eta, nu = np.zeros(3), np.zeros(3)
+    errors, taus = [], []
+    for k in range(int(duration / DT)):
+        t = k * DT
+        r = REF.sample(t)
+        tau = c.step(t, eta, nu, r.x_r, r.x_r_dot, r.x_r_ddot)
+        errors.append(c.state.error.copy())
+        taus.append(tau)
+        eta, nu = plant.rk4_step(eta, nu, tau, DT, t, dist)
+    return c, np.array(errors), np.array(taus)
+
+
+@pytest.mark.parametrize("kind", ["rbf_ftfosmc", "ftfosmc", "afntsmc", "nftsmc"])
+def test_inversion_gives_commanded_world_acceleration(kind):
+    """On the nominal plant, x1_ddot = a_cmd + f_u for every controller."""
+    plant = CyberShip2()
+    c = make_controller(controller_config({"controller": kind}), DT)
+    rng = np.random.default_rng(3)
+    dist = PaperDisturbance()
+    for k in range(50):
+        eta = rng.normal(0, [0.3, 0.3, 1.0])
+        nu = rng.normal(0, [0.2, 0.1, 0.2])
+        r = REF.sample(k * 0.1)
+        tau = c.step(k * DT, eta, nu, r.x_r, r.x_r_dot, r.x_r_ddot)
+        delta = dist(k * DT)
+        _, nu_dot = plant.state_derivative(eta, nu, tau, delta)
+        R = rotation(eta[2])
+        x1_ddot = skew_yaw(nu[2]) @ R @ nu + R @ nu_dot
+        f_u = plant.lumped_uncertainty(eta, nu, delta)
+        assert x1_ddot == pytest.approx(c.state.acceleration + f_u, abs=1e-9)
+
+
+def test_model_compensation_cancels_known_dynamics():
+    plant = CyberShip2()
+    c = make_controller(controller_config({"controller": "ftfosmc",
+                                           "compensation": "model"}), DT)
+    eta, nu = np.array([1.0, -2.0, 0.4]), np.array([0.3, -0.1, 0.2])
+    r = REF.sample(3.0)
+    c.step(0.0, eta, nu, r.x_r, r.x_r_dot, r.x_r_ddot)
+    assert c.state.f_hat == pytest.approx(plant.lumped_uncertainty(eta, nu, np.zeros(3)),
+                                          abs=1e-12)
+
+
+def test_saturation_limits_every_axis():
+    config = controller_config({"controller": "ftfosmc", "saturation": [2.0, 2.0, 1.5],
+                                "ftfosmc_options.initialisation": "rl"})
+    c = make_controller(config, DT)
+    r = REF.sample(0.0)
+    tau = c.step(0.0, np.zeros(3), np.zeros(3), r.x_r, r.x_r_dot, r.x_r_ddot)
+    assert np.abs(tau) == pytest.approx([2.0, 2.0, 1.5])
+    assert c.state.saturated.all()
+    assert np.abs(c.state.tau_unsaturated).min() > 500.0
+
+
+def test_reset_reproduces_a_fresh_controller():
+    c = make_controller(controller_config({}), DT)
+    def run():
+        out = []
+        eta = np.array([0.02, -0.01, 0.05])
+        for k in range(300):
+            r = REF.sample(k * DT)
+            out.append(c.step(k * DT, eta, np.array([0.01, 0.0, 0.0]), r.x_r, r.x_r_dot,
+                              r.x_r_ddot))
+        return np.array(out)
+    first = run()
+    c.reset()
+    assert np.array_equal(run(), first)
+
+
+def test_rbf_ftfosmc_tracks_and_rejects_the_disturbance():
+    c, err, tau = closed_loop(controller_config({}), 20.0)
+    planar = np.linalg.norm(err[:, :2], axis=1)
+    outside = np.nonzero(planar > 0.01)[0]
+    settle = (outside[-1] + 1) * DT
+    assert 1.0 < settle < 3.0  # the eps patch makes the last decade exponential (spec §4.7)
+    assert np.abs(err[-5000:]).max() < 2e-3
+    assert np.isfinite(c.state.f_hat).all()
+
+
+def test_without_estimator_the_heading_disturbance_is_not_rejected():
+    _, err_rbf, _ = closed_loop(controller_config({}), 20.0)
+    _, err_plain, _ = closed_loop(controller_config({"controller": "ftfosmc"}), 20.0)
+    assert np.abs(err_plain[-2000:, 2]).max() > 0.01
+    assert np.abs(err_rbf[-2000:, 2]).max() < 0.1 * np.abs(err_plain[-2000:, 2]).max()
+    # without any disturbance, the plain controller tracks too
+    _, err_clean, _ = closed_loop(controller_config({"controller": "ftfosmc"}), 20.0, 0.0)
+    assert np.abs(err_clean[-2000:, 2]).max() < 0.01
+
+
+def test_bounded_and_full_memory_controllers_agree():
+    bounded, _, tau_b = closed_loop(controller_config({}), 3.0)
+    full, _, tau_f = closed_loop(controller_config({"ftfosmc_options.memory": "full"}), 3.0)
+    assert np.abs(tau_b - tau_f).max() < 1e-6 * np.abs(tau_f).max()
+
+
+def test_afntsmc_gain_adapts_monotonically_within_bound():
+    c = Afntsmc(DT, AfntsmcGains(gamma_k=50.0, k_max=0.5))
+    gains = []
+    for k in range(2000):
+        r = REF.sample(k * DT)
+        c.step(k * DT, np.array([0.5, -0.5, 0.3]), np.zeros(3), r.x_r, r.x_r_dot, r.x_r_ddot)
+        gains.append(c.k_hat.copy())
+    gains = np.array(gains)
+    assert (np.diff(gains, axis=0) >= 0).all()
+    assert gains.max() == pytest.approx(0.5)
+    c.reset()
+    assert c.k_hat.tolist() == [0.0, 0.0, 0.0]
+
+
+def test_rbf_estimator_sign_projection_and_basis():
+    est = RbfEstimator(RbfConfig(gain=100.0, weight_max=1.0), DT)
+    h = est.basis(np.array([-1.5, 0.0, 1.5]), np.array([-1.5, 0.0, 1.5]))
+    assert h[0, 0] == pytest.approx(1.0) and h[2, -1] == pytest.approx(1.0)
+    d2 = 2 * (0.0 - est.centers[0]) ** 2
+    assert h[1, 0] == pytest.approx(np.exp(-d2 / (2 * 3.0**2)))
+    # a positive adaptation signal (under-estimate) raises the estimate
+    e = np.zeros(3)
+    for _ in range(100):
+        f, h = est.estimate(e, e)
+        est.adapt(h, np.array([1.0, -1.0, 0.0]))
+    f, _ = est.estimate(e, e)
+    assert f[0] > 0 > f[1] and f[2] == 0.0
+    for _ in range(5000):
+        est.adapt(h, np.array([1.0, -1.0, 0.0]))
+    assert np.linalg.norm(est.weights, axis=1).max() == pytest.approx(1.0)
+
+
+def test_config_refuses_unknown_and_out_of_range_values():
+    with pytest.raises(ParamError, match="ftfosmc.alpha_z"):
+        controller_config({"ftfosmc.alpha_z": 0.3})
+    with pytest.raises(ParamError, match=r"ftfosmc.m2.*\(0, 1\]"):
+        controller_config({"ftfosmc.m2": 1.5})
+    with pytest.raises(ParamError, match="write 2.0"):
+        controller_config({"rbf.gain": 2})
+    with pytest.raises(ParamError, match="controller"):
+        controller_config({"controller": "pid"})
+    config = controller_config({"controller": "nftsmc", "compensation": "rbf"})
+    assert config.common.compensation is Compensation.RBF
+    assert make_controller(config, DT).estimator is not None

@@ -1,0 +1,222 @@
+"""Offline closed-loop runs of a scenario: every controller on the same plant and reference.
+
+The loop is the same computation the ROS nodes perform, without DDS: at each control step
+the reference is sampled, the controller object maps the measurement to ``tau``, and the plant
+is integrated with RK4 under a zero-order hold of ``tau`` and the eq. 48 disturbance.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from usv_control.bounds import total_time_bound
+from usv_control.controllers import ControllerConfig, make_controller
+from usv_control.metrics import compute_metrics
+from usv_control.runlog import RunLog, RunLogBuffer
+from usv_control.scenario import (
+    ABLATIONS,
+    ReferencePipeline,
+    Scenario,
+    SimulatorConfig,
+    make_reference,
+)
+from usv_control.trajectories import Reference, SampledReference, sample_poses
+from usv_sim.cybership2 import CyberShip2, parameter_set
+from usv_sim.disturbance import PaperDisturbance
+
+__all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate"]
+
+Progress = Callable[[str], None]
+
+#: Body speed [m/s or rad/s] beyond which a run is declared diverged and stopped.
+DIVERGENCE_SPEED = 50.0
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One closed-loop run: a name, a controller and a plant configuration."""
+
+    name: str
+    description: str
+    controller: ControllerConfig
+    simulator: SimulatorConfig
+
+
+def plan_runs(scenario: Scenario) -> list[RunSpec]:
+    """The scenario's main controllers, then its ablations, as run specifications."""
+    runs = [RunSpec(kind, f"{kind} with the scenario gains", scenario.controller(kind),
+                    scenario.simulator) for kind in scenario.controllers]
+    for name in scenario.ablations:
+        ab = ABLATIONS[name]
+        sim = dataclasses.replace(scenario.simulator, **dict(ab.simulator_overrides))
+        runs.append(RunSpec(name, ab.description,
+                            scenario.controller(ab.controller, ab.controller_overrides), sim))
+    return runs
+
+
+def reference_for(scenario: Scenario, duration_s: float | None = None) -> Reference:
+    """The reference the controller sees: analytic, or rebuilt from a sampled path."""
+    reference = make_reference(scenario.trajectory)
+    if scenario.experiment.reference_pipeline is ReferencePipeline.ANALYTIC:
+        return reference
+    horizon = (duration_s or scenario.experiment.duration_s) + 1.0
+    stamps, poses = sample_poses(reference, 0.0, horizon, scenario.trajectory.path_period_s)
+    return SampledReference(stamps, poses, initial_rest=True)
+
+
+def simulate(run: RunSpec, reference: Reference, duration_s: float, control_period_s: float,
+             progress: Progress | None = _stderr) -> RunLog:
+    """Run one closed loop offline and return its log.
+
+    Args:
+        run: Controller and plant configuration.
+        reference: Reference fed to the controller (world NED).
+        duration_s: Simulated time [s].
+        control_period_s: Control period [s]; an integer multiple of the simulator step.
+        progress: Called with a one-line status every 10 % (None: silent).
+    """
+    sim = run.simulator
+    substeps = round(control_period_s / sim.step_s)
+    if substeps < 1 or not math.isclose(substeps * sim.step_s, control_period_s,
+                                        rel_tol=1e-9):
+        raise ValueError(f"control period {control_period_s} s is not a multiple of the "
+                         f"simulator step {sim.step_s} s")
+    plant = CyberShip2(parameter_set(sim.parameter_set))
+    disturbance = PaperDisturbance(scale=sim.disturbance_scale)
+    controller = make_controller(run.controller, control_period_s)
+    steps = int(round(duration_s / control_period_s))
+    log = RunLogBuffer(steps + 1)
+    eta = np.array(sim.initial_pose_ned, dtype=float)
+    nu = np.array(sim.initial_velocity, dtype=float)
+    wall0 = time.perf_counter()
+    next_report = 0.1
+    diverged_at = None
+    for k in range(steps + 1):
+        t = k * control_period_s
+        ref = reference.sample(t)
+        tau = controller.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
+        delta = disturbance(t)
+        state = controller.state
+        log.append(t, eta=eta, nu=nu, x_r=ref.x_r, x_r_dot=ref.x_r_dot,
+                   x_r_ddot=ref.x_r_ddot, tau=tau, error=state.error, surface=state.surface,
+                   f_hat=state.f_hat, f_u=plant.lumped_uncertainty(eta, nu, delta),
+                   delta=delta)
+        if k == steps:
+            break
+        for j in range(substeps):
+            eta, nu = plant.rk4_step(eta, nu, tau, sim.step_s, t + j * sim.step_s,
+                                     disturbance)
+        if not (np.isfinite(nu).all() and np.abs(nu).max() < DIVERGENCE_SPEED):
+            diverged_at = t
+            break
+        if progress is not None and k >= next_report * steps:
+            elapsed = time.perf_counter() - wall0
+            progress(f"  [{run.name}] {100 * k / steps:3.0f} %  t = {t:6.1f} s  "
+                     f"({t / max(elapsed, 1e-9):5.1f}x real time)")
+            next_report += 0.1
+    wall = time.perf_counter() - wall0
+    meta = {"controller": controller.name, "description": run.description,
+            "control_period_s": control_period_s, "simulator_step_s": sim.step_s,
+            "plant_parameter_set": sim.parameter_set,
+            "nominal_model": run.controller.nominal_model, "wall_time_s": wall,
+            "real_time_factor": duration_s / wall if wall > 0 else None,
+            "diverged_at_s": diverged_at}
+    return log.to_log(run.name, meta)
+
+
+def run_experiment(scenario: Scenario, out_dir: str | Path,
+                   progress: Progress | None = _stderr, plots: bool = True) -> dict:
+    """Run every planned run, then write ``metrics.json``, figures and ``report.md``.
+
+    Returns:
+        The content of ``metrics.json``.
+    """
+    from usv_control.plots import plot_runs
+    from usv_control.report import write_report
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    exp = scenario.experiment
+    period = 1.0 / scenario.controller_node.rate_hz
+    reference = reference_for(scenario)
+    runs = plan_runs(scenario)
+    logs: list[RunLog] = []
+    for i, run in enumerate(runs, 1):
+        if progress is not None:
+            progress(f"run {i}/{len(runs)}: {run.name} ({run.description})")
+        logs.append(simulate(run, reference, exp.duration_s, period, progress))
+    result = summarise(scenario, logs)
+    (out / "metrics.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
+    main = [log for log in logs if log.name in scenario.controllers] or logs
+    figures = plot_runs(main, out) if plots else []
+    if plots and len(logs) > len(main):
+        figures += plot_runs(logs, out, prefix="all_")
+    write_report(out / "report.md", {log.name: result[log.name] for log in logs},
+                 result["fixed_time_bound_s"], figures,
+                 scenario_summary(scenario), notes=report_notes(logs))
+    if progress is not None:
+        progress(f"wrote {out / 'metrics.json'}, {out / 'report.md'} and "
+                 f"{len(figures)} figures")
+    return result
+
+
+def summarise(scenario: Scenario, logs: list[RunLog]) -> dict:
+    """Metrics of every run plus the fixed-time bound, as written to ``metrics.json``.
+
+    Top-level keys: ``scenario``, ``fixed_time_bound_s`` and one key per run name.
+    """
+    exp = scenario.experiment
+    runs = {}
+    for log in logs:
+        metrics = compute_metrics(log, position_band=exp.position_band_m,
+                                  heading_band=exp.heading_band_rad,
+                                  steady_window_s=exp.steady_window_s)
+        metrics["diverged_at_s"] = log.meta.get("diverged_at_s")
+        metrics["wall_time_s"] = log.meta.get("wall_time_s")
+        metrics["real_time_factor"] = log.meta.get("real_time_factor")
+        metrics["description"] = log.meta.get("description")
+        runs[log.name] = metrics
+    gains = scenario.controller("rbf_ftfosmc").ftfosmc
+    return {"scenario": scenario.name, "fixed_time_bound_s": total_time_bound(gains), **runs}
+
+
+def scenario_summary(scenario: Scenario) -> dict:
+    """Plain-dict description of the scenario for the report."""
+    return {
+        "scenario": scenario.name,
+        "simulator": dataclasses.asdict(scenario.simulator),
+        "trajectory": dataclasses.asdict(scenario.trajectory),
+        "controller_rate_hz": scenario.controller_node.rate_hz,
+        "experiment": {k: (v.value if hasattr(v, "value") else v)
+                       for k, v in dataclasses.asdict(scenario.experiment).items()},
+        "controllers": list(scenario.controllers),
+        "ablations": list(scenario.ablations),
+    }
+
+
+def report_notes(logs: list[RunLog]) -> list[str]:
+    """Per-run facts worth a line in the report (divergence, speed)."""
+    notes = []
+    for log in logs:
+        meta = log.meta
+        if meta.get("diverged_at_s") is not None:
+            notes.append(f"{log.name}: diverged at t = {meta['diverged_at_s']:.3f} s "
+                         "(run stopped; its metrics cover the part before)")
+        rtf = meta.get("real_time_factor")
+        if rtf:
+            notes.append(f"{log.name}: {meta['wall_time_s']:.1f} s wall time, "
+                         f"{rtf:.1f}x real time")
+    return notes

@@ -1,0 +1,676 @@
+"""Streaming Grünwald–Letnikov fractional derivatives and integrals for a fixed-rate controller.
+
+All operators here act on a sampled signal ``x_k = x(t_k)``, ``t_k = k dt`` (``dt`` in seconds),
+pushed one sample at a time with ``update``. For an order ``a`` (any real number; ``a > 0`` is a
+derivative, ``a < 0`` an integral, ``a = 0`` the identity) the output at step ``k`` is the
+Grünwald–Letnikov (GL) sum of spec §8.1,
+
+    D^a x(t_k) ~= dt^(-a) * sum_{j=0..k} w_j x_{k-j},   w_0 = 1,  w_j = w_{j-1} (1 - (a+1)/j),
+
+which is the Riemann–Liouville (RL) operator with its lower terminal at the first sample (samples
+before it count as zero), first-order accurate in ``dt``. Output units are those of ``x`` times
+``s^(-a)``.
+
+Three memory models (see ``MemoryKind`` and ``make_operator``):
+
+* ``GrunwaldLetnikov(memory=None)``: the exact GL sum over the whole history. Cost and memory grow
+  linearly with the run length (amortised O(1) growth of the buffers, one dot product per step).
+* ``GrunwaldLetnikov(memory=L)``: short memory, the GL sum over the ``L`` most recent samples
+  (derivatives only, spec §8.3).
+* ``BoundedGrunwaldLetnikov``: constant cost and memory per step. The order is split as
+  ``a = n + r`` (integer ``n``, ``|r| < 1``); the integer part is exact (backward differences or
+  running sums), the fractional part keeps an exact window of recent samples and represents the
+  older history by a sum of exponentials obtained from an exact integral representation of the GL
+  weights (details in ``docs/fractional.md``). Relative weight error about 2e-10 over a horizon
+  of 10^4 hours at 1 kHz; history older than that is forgotten gradually.
+
+``Initialisation.CAPUTO`` subtracts the initial values before the GL sum (spec §8.2), which turns
+the RL operator into a Caputo-type operator.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+
+import numpy as np
+
+__all__ = [
+    "BoundedGrunwaldLetnikov",
+    "GrunwaldLetnikov",
+    "Initialisation",
+    "MemoryKind",
+    "gl_weights",
+    "make_operator",
+]
+
+_FLOAT = np.float64
+
+
+class Initialisation(enum.Enum):
+    """How the operator treats the initial state of the signal.
+
+    Attributes:
+        RL: Plain Riemann–Liouville / GL with the lower terminal at the first sample.
+        CAPUTO: Caputo-style: GL applied to ``x - p(k)`` where ``p`` is the discrete Taylor
+            (Newton) polynomial of degree ``ceil(a) - 1`` through the first samples: ``p = x_0``
+            for ``0 < a <= 1``, ``p = x_0 + k (x_1 - x_0)`` for ``1 < a <= 2`` (a streaming
+            estimate of ``f(0) + t f'(0)``), and so on. For ``a <= 0`` it is identical to RL.
+    """
+
+    RL = "rl"
+    CAPUTO = "caputo"
+
+
+class MemoryKind(enum.Enum):
+    """Memory model of a fractional operator (see ``make_operator``).
+
+    Attributes:
+        FULL: Exact GL over the whole history (cost and memory grow with run length).
+        SHORT: GL over the last ``L`` samples; derivatives only (spec §8.3).
+        BOUNDED: Bounded-cost approximation with constant cost and memory per step; the default
+            for controllers.
+    """
+
+    FULL = "full"
+    SHORT = "short"
+    BOUNDED = "bounded"
+
+
+def _check_order(order: float) -> float:
+    try:
+        a = float(order)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"order must be a real number, got {order!r}") from exc
+    if not math.isfinite(a):
+        raise ValueError(f"order must be finite, got {order!r}")
+    return a
+
+
+def _check_dt(dt: float) -> float:
+    try:
+        h = float(dt)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"dt must be a positive real number of seconds, got {dt!r}") from exc
+    if not (math.isfinite(h) and h > 0.0):
+        raise ValueError(f"dt must be a finite positive number of seconds, got {dt!r}")
+    return h
+
+
+def _check_count(value: int, name: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    if value < 1:
+        raise ValueError(f"{name} must be >= 1, got {value!r}")
+    return int(value)
+
+
+def gl_weights(order: float, n: int) -> np.ndarray:
+    """Grünwald–Letnikov weights ``w_0 .. w_{n-1}`` of the given order.
+
+    ``w_0 = 1`` and ``w_j = w_{j-1} (1 - (order + 1) / j)``, i.e. ``w_j = (-1)^j binom(order, j)``,
+    the coefficients of ``(1 - z)^order``. The same recursion serves derivatives (order > 0) and
+    integrals (order < 0).
+
+    Args:
+        order: Order ``a`` of the operator (any finite real number, dimensionless).
+        n: Number of weights (>= 0).
+
+    Returns:
+        Array of shape ``(n,)``, dtype float64.
+
+    Raises:
+        ValueError: If ``order`` is not finite or ``n`` is negative.
+    """
+    a = _check_order(order)
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ValueError(f"n must be a non-negative integer, got {n!r}")
+    w = np.empty(int(n), dtype=_FLOAT)
+    if n == 0:
+        return w
+    w[0] = 1.0
+    if n > 1:
+        j = np.arange(1, n, dtype=_FLOAT)
+        w[1:] = np.cumprod(1.0 - (a + 1.0) / j)
+    return w
+
+
+class _CaputoShift:
+    """Subtract the discrete Taylor polynomial of degree ``m - 1`` of the first samples.
+
+    ``p(k) = sum_{i<m} binom(k, i) Delta^i x_0`` (Newton forward form): ``x_0`` for ``m = 1``,
+    ``x_0 + k (x_1 - x_0)`` for ``m = 2``. For ``k < m`` the shifted sample is exactly zero (the
+    polynomial interpolates the samples it is built from). For ``m = 2`` the ramp is advanced by
+    one addition per step and recomputed exactly every 4096 steps (no drift).
+    """
+
+    __slots__ = ("_d1", "_diffs", "_first", "_ramp", "_x0", "m")
+
+    def __init__(self, m: int) -> None:
+        self.m = m
+        self.reset()
+
+    def reset(self) -> None:
+        self._first: list[np.ndarray] = []
+        self._x0: np.ndarray | None = None
+        self._d1: np.ndarray | None = None
+        self._ramp: np.ndarray | None = None
+        self._diffs: list[np.ndarray] = []
+
+    def nbytes(self) -> int:
+        arrays = [*self._first, *self._diffs]
+        if self._ramp is not None:
+            arrays.append(self._ramp)
+        return int(sum(a.nbytes for a in arrays))
+
+    def __call__(self, x: np.ndarray, k: int) -> np.ndarray:
+        """Return the shifted sample ``x - p(k)`` as a new array."""
+        m = self.m
+        if k >= m:
+            if m == 1:
+                return x - self._x0
+            if m == 2:
+                ramp = self._ramp
+                if k & 4095:
+                    ramp += self._d1
+                else:
+                    np.multiply(self._d1, k, out=ramp)
+                    ramp += self._x0
+                return x - ramp
+            p = np.zeros_like(x)
+            c = 1.0
+            for i, d in enumerate(self._diffs):
+                p = p + c * d
+                c = c * (k - i) / (i + 1)
+            return x - p
+        self._first.append(np.array(x, dtype=_FLOAT, copy=True))
+        if k == m - 1:
+            # forward differences Delta^i x_0, i < m
+            row = list(self._first)
+            diffs = [row[0]]
+            for _ in range(1, m):
+                row = [b - a for a, b in zip(row[:-1], row[1:])]
+                diffs.append(row[0])
+            self._diffs = diffs
+            self._x0 = diffs[0]
+            if m > 1:
+                self._d1 = diffs[1]
+            if m == 2:
+                self._ramp = np.array(self._x0 + self._d1, dtype=_FLOAT)  # p(1), advanced later
+            self._first = []
+        return np.zeros_like(x, dtype=_FLOAT)
+
+
+def _caputo_degree(order: float, initialisation: Initialisation) -> int:
+    """Number ``m = ceil(order)`` of initial-value terms removed (0 for RL or order <= 0)."""
+    if Initialisation(initialisation) is Initialisation.RL or order <= 0.0:
+        return 0
+    return int(math.ceil(order))
+
+
+class GrunwaldLetnikov:
+    """Exact streaming GL operator, with full memory or short (sliding-window) memory.
+
+    The history is stored newest-first in a preallocated buffer that is filled from its end
+    towards index 0, so the most recent samples are always one contiguous slice and each output
+    is a single dot product with the weights. With full memory the buffer and the weights grow by
+    doubling (amortised O(1) per step; cost per step and memory are O(k)). With short memory the
+    buffer has a fixed size of ``2 L`` rows and the newest ``L - 1`` samples are moved back to its
+    end when it fills (amortised O(1) copies per step, O(L) per dot product).
+
+    Args:
+        order: Order ``a`` (dimensionless; > 0 derivative, < 0 integral, 0 identity).
+        dt: Sample period in seconds (> 0).
+        memory: ``None`` for full memory, or ``L >= 1``: use the ``L`` most recent samples
+            (including the current one), i.e. the lower terminal moves to ``t_k - (L - 1) dt``.
+            Short memory is refused for ``a < 0`` (spec §8.3: the integral kernel does not decay).
+        initialisation: ``Initialisation.RL`` or ``Initialisation.CAPUTO``.
+
+    Raises:
+        ValueError: For a non-finite order, ``dt <= 0``, ``memory < 1`` or short memory with a
+            negative order.
+    """
+
+    _INITIAL_CAPACITY = 1024
+
+    def __init__(self, order: float, dt: float, memory: int | None = None,
+                 initialisation: Initialisation = Initialisation.RL) -> None:
+        self.order = _check_order(order)
+        self.dt = _check_dt(dt)
+        self.initialisation = Initialisation(initialisation)
+        if memory is not None:
+            memory = _check_count(memory, "memory")
+            if self.order < 0.0:
+                raise ValueError(
+                    f"short memory is not valid for fractional integrals (order {self.order} < 0):"
+                    " the kernel (t - tau)^(-a-1) does not decay (spec §8.3); use full or"
+                    " bounded memory")
+        self.memory = memory
+        self._scale = self.dt ** (-self.order)
+        self._caputo = _CaputoShift(_caputo_degree(self.order, self.initialisation))
+        self._shape: tuple[int, ...] | None = None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the whole history (the next sample becomes ``t = 0``); keeps the allocation."""
+        self._k = 0
+        self._caputo.reset()
+        if self._shape is not None:
+            self._pos = self._hist.shape[0]
+
+    @property
+    def steps(self) -> int:
+        """Number of samples pushed since construction or the last ``reset``."""
+        return self._k
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes held in arrays (history buffer, weights, initial-value state)."""
+        if self._shape is None:
+            return 0
+        return int(self._hist.nbytes + self._w.nbytes + self._caputo.nbytes())
+
+    def _allocate(self, shape: tuple[int, ...]) -> None:
+        self._shape = shape
+        self._ndim = len(shape)
+        cap = 2 * self.memory if self.memory is not None else self._INITIAL_CAPACITY
+        nw = self.memory if self.memory is not None else cap
+        self._set_hist(np.zeros((cap, *shape), dtype=_FLOAT))
+        self._w = np.ascontiguousarray(gl_weights(self.order, nw) * self._scale)
+        self._pos = cap
+
+    def _set_hist(self, hist: np.ndarray) -> None:
+        self._hist = hist
+        self._hist2 = hist.reshape(hist.shape[0], -1) if self._ndim > 1 else hist
+
+    def _make_room(self) -> None:
+        """Called when the newest slot reached index 0: grow (full) or move back (short)."""
+        hist = self._hist
+        cap = hist.shape[0]
+        if self.memory is None:
+            new_cap = 2 * cap
+            new = np.zeros((new_cap, *self._shape), dtype=_FLOAT)
+            new[new_cap - cap:] = hist
+            self._set_hist(new)
+            self._pos = new_cap - cap
+            # extend the (pre-scaled) weights with the same recursion, continuing from w_{cap-1}
+            w = np.empty(new_cap, dtype=_FLOAT)
+            w[:cap] = self._w
+            j = np.arange(cap, new_cap, dtype=_FLOAT)
+            w[cap:] = self._w[cap - 1] * np.cumprod(1.0 - (self.order + 1.0) / j)
+            self._w = w
+        else:
+            keep = self.memory - 1
+            if keep:
+                hist[cap - keep:] = hist[:keep]
+            self._pos = cap - keep
+
+    def update(self, x: float | np.ndarray) -> float | np.ndarray:
+        """Push sample ``x_k`` and return ``D^a x`` at ``t_k = k dt``.
+
+        Args:
+            x: Sample, a scalar or an array whose shape stays fixed between calls (e.g. ``(3,)``).
+
+        Returns:
+            ``D^a x(t_k)`` (units of ``x`` times ``s^-a``): a python float for scalar input, else
+            a new array of the input's shape.
+
+        Raises:
+            ValueError: If the shape of ``x`` differs from that of the first sample.
+        """
+        xa = np.asarray(x, dtype=_FLOAT)
+        if xa.shape != self._shape:
+            if self._shape is not None:
+                raise ValueError(
+                    f"sample shape changed from {self._shape} to {xa.shape}; reset() does not"
+                    " change the shape, build a new operator instead")
+            self._allocate(xa.shape)
+        k = self._k
+        if self._caputo.m:
+            xa = self._caputo(xa, k)
+        if self._pos == 0:
+            self._make_room()
+        pos = self._pos - 1
+        self._pos = pos
+        self._hist[pos] = xa
+        n = k + 1
+        if self.memory is not None and n > self.memory:
+            n = self.memory
+        self._k = k + 1
+        y = self._w[:n] @ self._hist2[pos:pos + n]
+        if self._ndim == 0:
+            return float(y)
+        if self._ndim > 1:
+            return y.reshape(self._shape)
+        return y
+
+    def _prefill(self, history: np.ndarray) -> None:
+        """Bulk-load past samples (a benchmarking/test helper, not for the control loop).
+
+        Equivalent to calling ``update`` on each row of ``history`` (oldest first) and discarding
+        the outputs, at the cost of one copy. Only valid on a freshly reset RL operator.
+
+        Args:
+            history: Array of shape ``(K, *sample_shape)``.
+        """
+        if self._k != 0 or self._caputo.m:
+            raise ValueError("_prefill needs a freshly reset operator with RL initialisation")
+        h = np.asarray(history, dtype=_FLOAT)
+        if self._shape is None:
+            self._allocate(h.shape[1:])
+        elif h.shape[1:] != self._shape:
+            raise ValueError(f"history rows have shape {h.shape[1:]}, expected {self._shape}")
+        if self.memory is not None:
+            h = h[-self.memory:]
+        while self._hist.shape[0] < h.shape[0] + 1:
+            self._pos = 0
+            self._make_room()
+        cap = self._hist.shape[0]
+        self._hist[cap - h.shape[0]:] = h[::-1]
+        self._pos = cap - h.shape[0]
+        self._k = int(np.asarray(history).shape[0])
+
+
+def _soe_nodes(r: float, exact_window: int, horizon_steps: float,
+               node_step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Sum-of-exponentials tail of the GL weights of order ``r`` (``0 < |r| < 1``).
+
+    For ``j >= 1``: ``w_j = -(sin(pi r)/pi) int_0^inf exp(-u j) exp(u r) (1 - exp(-u))^r du``
+    (Beta-function integral). With ``u = e^x`` and the trapezoid rule of step ``node_step`` in
+    ``x`` this becomes ``w_j ~= sum_l c_l exp(-u_l j)``. Nodes run from ``u_top = 36 / N0``
+    (beyond it ``exp(-u N0)`` is below 1e-15 of the peak) down to ``u_bot ~ 1e-2 /
+    horizon_steps``; the infinite remainder of trapezoid nodes below ``u_bot`` (where the
+    integrand is ``u^r`` to machine precision) is a geometric series whose first four moments are
+    matched by a 2-point Gauss rule, so the weights decay exponentially (graceful forgetting)
+    only well beyond the horizon.
+
+    Returns:
+        ``(u, c)``: decay rates per sample and coefficients scaled for the tail recursion, i.e.
+        ``w_j ~= sum_l c_l exp(-u_l (j - N0))`` for ``j >= N0``.
+    """
+    n0 = exact_window
+    pref = -math.sin(math.pi * r) / math.pi
+    x_top = math.log(36.0 / n0)
+    x_bot = math.log(1e-2 / horizon_steps)
+    count = max(int(math.ceil((x_top - x_bot) / node_step)), 1) + 1
+    x = x_top - node_step * np.arange(count, dtype=_FLOAT)
+    u = np.exp(x)
+    log_c = (math.log(node_step) + x + r * u + r * np.log(-np.expm1(-u)) - u * n0)
+    c = pref * np.exp(log_c)
+    # Remainder: the trapezoid nodes x_b - h m (m >= 1) that are left out, with weights
+    # h u^(1+r). Their moments S_p = sum_m h u_m^(1+r+p) are geometric series; in units of
+    # u_b = exp(x_b) and normalised by S_0 they are q_p (1 - q_0) / (q_0 (1 - q_p)),
+    # q_p = exp(-(1+r+p) h). A 2-point Gauss rule for this discrete measure matches S_0..S_3.
+    xb = float(x[-1])
+    u_b = math.exp(xb)
+    q = [math.exp(-(1.0 + r + p) * node_step) for p in range(4)]
+    s0 = node_step * math.exp((1.0 + r) * xb) * q[0] / (1.0 - q[0])
+    m = [q[p] * (1.0 - q[0]) / (q[0] * (1.0 - q[p])) for p in range(4)]
+    a0, a1 = np.linalg.solve(np.array([[m[0], m[1]], [m[1], m[2]]]), -np.array([m[2], m[3]]))
+    disc = math.sqrt(a1 * a1 - 4.0 * a0)
+    v = np.array([(-a1 - disc) / 2.0, (-a1 + disc) / 2.0])
+    cv = np.linalg.solve(np.vstack([np.ones(2), v]), np.array(m[:2]))
+    u_lump = v * u_b
+    c_lump = pref * s0 * cv * np.exp(-u_lump * n0)
+    return np.concatenate([u, u_lump]), np.concatenate([c, c_lump])
+
+
+class BoundedGrunwaldLetnikov:
+    """GL operator with cost and memory per step independent of the run length.
+
+    Design (derivation in ``docs/fractional.md``): split ``a = n + r`` with ``n = trunc(a)`` and
+    ``|r| < 1``. Since ``(1 - z)^a = (1 - z)^n (1 - z)^r``, the GL weights factor exactly as
+    ``w^(a) = w^(n) * w^(r)`` (convolution), so the operator is ``n`` backward differences (or
+    ``|n|`` running sums) followed by the GL sum of order ``r``; only the old-history tail of the
+    latter is approximated. Its weights are ``w_j ~= sum_l c_l exp(-u_l (j - N0))`` for
+    ``j >= N0`` (sum of exponentials from an exact integral representation), so the tail is
+    ``sum_l c_l z_l`` with ``z_l = sum_{j >= N0} exp(-u_l (j - N0)) x_{k-j}``.
+
+    The modes ``z_l`` are advanced in blocks of ``B`` samples: between two folds the exact
+    window grows from ``N0`` to ``N0 + B - 1`` samples, and the tail contribution for each phase
+    of the block is precomputed at the fold. A normal step is one row write, one dot product
+    (``N0 + p`` rows) and one addition; every ``B``-th step also folds ``B`` samples into the
+    modes (two small matrix products). Cost and memory do not depend on the run length.
+
+    Accuracy: the tail weights have a relative error below about 2e-10 for lags up to the
+    horizon (``horizon_s / dt`` samples), about 4e-9 up to 10 horizons and 1e-5 at 100
+    horizons; history older than that is forgotten smoothly (its weights decay exponentially).
+
+    Args:
+        order: Order ``a`` (dimensionless; > 0 derivative, < 0 integral, 0 identity).
+        dt: Sample period in seconds (> 0).
+        initialisation: ``Initialisation.RL`` or ``Initialisation.CAPUTO``.
+        exact_window: ``N0``, minimum number of most recent samples treated exactly (>= 1).
+        block: ``B``, fold period in samples (>= 1). Larger values make the rare fold steps
+            dearer and the window a little longer; 128 keeps fold steps below 1 % of the steps.
+        horizon_s: Run length in seconds up to which the tail keeps its full accuracy
+            (default 3.6e7 s = 10^4 hours).
+        node_step: Trapezoid step in ``log u`` (smaller: more nodes, more accurate; 0.35 gives
+            about 2e-10, 0.45 about 1e-7, 0.55 about 3e-6 relative weight error).
+
+    Raises:
+        ValueError: For a non-finite order, ``dt <= 0`` or invalid tuning values.
+    """
+
+    def __init__(self, order: float, dt: float,
+                 initialisation: Initialisation = Initialisation.RL, *,
+                 exact_window: int = 128, block: int = 128, horizon_s: float = 3.6e7,
+                 node_step: float = 0.35) -> None:
+        self.order = _check_order(order)
+        self.dt = _check_dt(dt)
+        self.initialisation = Initialisation(initialisation)
+        self.exact_window = _check_count(exact_window, "exact_window")
+        self.block = _check_count(block, "block")
+        horizon_s = float(horizon_s)
+        if not (math.isfinite(horizon_s) and horizon_s > 0.0):
+            raise ValueError(f"horizon_s must be a finite positive number of seconds, got "
+                             f"{horizon_s!r}")
+        node_step = float(node_step)
+        if not (math.isfinite(node_step) and 0.0 < node_step <= 2.0):
+            raise ValueError(f"node_step must lie in (0, 2], got {node_step!r}")
+        self.horizon_s = horizon_s
+        self.node_step = node_step
+        a = self.order
+        n = int(a)  # truncation toward zero
+        r = a - n
+        self._n = n
+        self._r = r
+        self._scale = self.dt ** (-a)
+        m = _caputo_degree(a, self.initialisation)
+        # For n >= 1 the Caputo shift is fused with the differences: the n-th backward
+        # difference of x - p(k) is that of x minus Delta^n x_0 (degree-n p, r > 0) or minus 0
+        # (degree n - 1, r = 0) for k >= m, and zero for k < m.
+        self._fused_m = m if n >= 1 else 0
+        self._caputo = _CaputoShift(0 if n >= 1 else m)
+        self._c0: np.ndarray | None = None
+        n0, nb = self.exact_window, self.block
+        if r != 0.0:
+            horizon_steps = max(horizon_s / self.dt, 10.0 * (n0 + nb))
+            u, c = _soe_nodes(r, n0, horizon_steps, node_step)
+            self._u = u
+            self._c = c * self._scale
+            self._w = gl_weights(r, n0 + nb) * self._scale
+            # E[l, i] = exp(-u_l i), i = 0..B: injection of a block and tail per phase
+            self._e = np.exp(-np.outer(u, np.arange(nb + 1, dtype=_FLOAT)))
+            self._m = np.expm1(-u * nb)  # z <- z + (e^(-uB) - 1) z keeps tiny rates exact
+        else:
+            self._u = self._c = self._w = self._m = np.zeros(0, dtype=_FLOAT)
+            self._e = np.zeros((0, 0), dtype=_FLOAT)
+        self._shape: tuple[int, ...] | None = None
+        self._k = 0
+        self._p = 0
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of exponential modes representing the tail (0 for an integer order)."""
+        return int(self._u.size)
+
+    @property
+    def steps(self) -> int:
+        """Number of samples pushed since construction or the last ``reset``."""
+        return self._k
+
+    @property
+    def memory_bytes(self) -> int:
+        """Bytes held in arrays (window, modes, tail table, weights, integer-part state)."""
+        arrays = [self._u, self._c, self._w, self._e, self._m]
+        if self._shape is not None:
+            arrays += [self._buf, self._z, self._tmp, self._tail, *self._int_state]
+        if self._c0 is not None:
+            arrays.append(self._c0)
+        return int(sum(x.nbytes for x in arrays) + self._caputo.nbytes())
+
+    def reset(self) -> None:
+        """Forget the whole history (the next sample becomes ``t = 0``); keeps the allocation."""
+        self._k = 0
+        self._p = 0
+        self._c0 = None
+        self._caputo.reset()
+        if self._shape is not None:
+            for x in (self._buf, self._z, self._tmp, self._tail, *self._int_state):
+                x.fill(0.0)
+
+    def _allocate(self, shape: tuple[int, ...]) -> None:
+        self._shape = shape
+        self._ndim = len(shape)
+        cols = () if self._ndim == 0 else (int(np.prod(shape)),)
+        n0, nb = self.exact_window, self.block
+        self._int_state = [np.zeros(shape, dtype=_FLOAT) for _ in range(abs(self._n))]
+        fractional = self._r != 0.0
+        rows = n0 + nb if fractional else 0
+        nodes = self.n_nodes
+        self._buf = np.zeros((rows, *cols), dtype=_FLOAT)  # newest first from row B - p
+        self._z = np.zeros((nodes, *cols), dtype=_FLOAT)
+        self._tmp = np.zeros((nodes, *cols), dtype=_FLOAT)
+        self._tail = np.zeros((nb if fractional else 0, *cols), dtype=_FLOAT)
+        col = (-1,) if self._ndim == 0 else (-1, 1)
+        self._m_col = self._m.reshape(col)
+        self._c_col = self._c.reshape(col)
+        if fractional:
+            # views used by the hot path, indexed by the phase p = 1..B
+            self._w_views = [None] + [self._w[:n0 + p] for p in range(1, nb + 1)]
+            self._x_views = [None] + [self._buf[nb - p:nb + n0] for p in range(1, nb + 1)]
+            self._inject = self._e[:, :nb]
+            self._phase = self._e[:, 1:].T
+
+    def _fold(self) -> None:
+        """Move the B samples that left the exact window into the modes; refresh the tail."""
+        n0, nb = self.exact_window, self.block
+        buf, z, tmp = self._buf, self._z, self._tmp
+        np.multiply(z, self._m_col, out=tmp)
+        z += tmp
+        z += self._inject @ buf[n0:n0 + nb]  # lags N0 .. N0+B-1 enter with exp(-u (lag - N0))
+        buf[nb:nb + n0] = buf[:n0]  # the N0 newest samples start the next window
+        np.multiply(z, self._c_col, out=tmp)
+        np.matmul(self._phase, tmp, out=self._tail)  # tail at phase p: sum c_l e^(-u_l p) z_l
+
+    def update(self, x: float | np.ndarray) -> float | np.ndarray:
+        """Push sample ``x_k`` and return ``D^a x`` at ``t_k = k dt``.
+
+        Args:
+            x: Sample, a scalar or an array whose shape stays fixed between calls (e.g. ``(3,)``).
+
+        Returns:
+            ``D^a x(t_k)`` (units of ``x`` times ``s^-a``): a python float for scalar input, else
+            a new array of the input's shape.
+
+        Raises:
+            ValueError: If the shape of ``x`` differs from that of the first sample.
+        """
+        xa = np.asarray(x, dtype=_FLOAT)
+        if xa.shape != self._shape:
+            if self._shape is not None:
+                raise ValueError(
+                    f"sample shape changed from {self._shape} to {xa.shape}; reset() does not"
+                    " change the shape, build a new operator instead")
+            self._allocate(xa.shape)
+        k = self._k
+        self._k = k + 1
+        if self._caputo.m:
+            xa = self._caputo(xa, k)
+        # exact integer part: n backward differences, or |n| running sums (unscaled)
+        n = self._n
+        if n > 0:
+            for prev in self._int_state:
+                d = xa - prev
+                prev[...] = xa
+                xa = d
+            m = self._fused_m
+            if m:
+                if k >= m:
+                    if self._c0 is not None:
+                        xa = xa - self._c0
+                else:
+                    if k == m - 1 and self._r != 0.0:
+                        self._c0 = np.array(xa, dtype=_FLOAT)  # Delta^n x_0
+                    xa = np.zeros_like(xa)
+        elif n < 0:
+            for acc in self._int_state:
+                acc += xa
+                xa = acc
+        if self._r == 0.0:
+            y = xa * self._scale
+        else:
+            p = self._p
+            if p == self.block:
+                self._fold()
+                p = 0
+            p += 1
+            self._p = p
+            if self._ndim > 1:
+                xa = xa.reshape(-1)
+            self._buf[self.block - p] = xa
+            y = self._w_views[p] @ self._x_views[p]
+            y += self._tail[p - 1]
+        if self._ndim == 0:
+            return float(y)
+        if self._ndim > 1:
+            return np.reshape(y, self._shape)
+        return y
+
+    def _tail_weights(self, j: np.ndarray) -> np.ndarray:
+        """Unscaled order-``r`` weights as represented by the operator (test helper).
+
+        Args:
+            j: Lags in samples (integers ``>= 0``).
+
+        Returns:
+            Exact weights for ``j < N0`` and the sum-of-exponentials weights for ``j >= N0``
+            (lags between ``N0`` and ``N0 + B - 1`` are exact in some phases of a block).
+        """
+        if self._r == 0.0:
+            raise ValueError("integer order: there is no fractional tail")
+        j = np.asarray(j, dtype=_FLOAT)
+        n0 = self.exact_window
+        out = np.empty_like(j)
+        small = j < n0
+        out[small] = self._w[j[small].astype(np.int64)] / self._scale
+        out[~small] = np.exp(-np.outer(j[~small] - n0, self._u)) @ self._c / self._scale
+        return out
+
+
+def make_operator(order: float, dt: float, memory: MemoryKind = MemoryKind.BOUNDED,
+                  initialisation: Initialisation = Initialisation.RL,
+                  short_window: int = 5000) -> GrunwaldLetnikov | BoundedGrunwaldLetnikov:
+    """Build a streaming fractional operator ``D^order`` for sample period ``dt``.
+
+    Args:
+        order: Order ``a`` (dimensionless; > 0 derivative, < 0 integral, 0 identity).
+        dt: Sample period in seconds (> 0).
+        memory: ``MemoryKind`` (or its string value): FULL, SHORT or BOUNDED (default).
+        initialisation: ``Initialisation`` (or its string value): RL or CAPUTO.
+        short_window: Window length ``L`` in samples for ``MemoryKind.SHORT``.
+
+    Returns:
+        A ``GrunwaldLetnikov`` (FULL, SHORT) or ``BoundedGrunwaldLetnikov`` (BOUNDED).
+
+    Raises:
+        ValueError: For invalid arguments, including SHORT memory with a negative order.
+    """
+    kind = MemoryKind(memory)
+    init = Initialisation(initialisation)
+    if kind is MemoryKind.FULL:
+        return GrunwaldLetnikov(order, dt, None, init)
+    if kind is MemoryKind.SHORT:
+        return GrunwaldLetnikov(order, dt, short_window, init)
+    return BoundedGrunwaldLetnikov(order, dt, init)

@@ -1,0 +1,543 @@
+"""CyberShip II 3-DOF manoeuvring model (Fossen notation), pure numpy/math.
+
+Frames and units used throughout this module:
+
+* ``eta = [x, y, psi]``: world pose in NED, x north [m], y east [m], psi heading [rad],
+  measured clockwise from north (positive turning to starboard). ``psi`` is not wrapped by the
+  integrator; wrap errors with :func:`usv_sim.kinematics.wrap_angle`.
+* ``nu = [u, v, r]``: body-frame (FRD) velocity, surge [m/s], sway [m/s], yaw rate [rad/s].
+* ``tau = [X, Y, N]``: body-frame control force/moment, surge [N], sway [N], yaw [N·m].
+* ``delta``: body-frame disturbance, same units as ``tau``.
+
+Model (spec §2.1, the paper's eq. 8 with its Table 1 typos fixed)::
+
+    eta_dot = R(psi) nu
+    M nu_dot + C(nu) nu + D(nu) nu = tau + delta
+
+``M = M_RB + M_A`` is constant, ``C = C_RB + C_A`` is skew-symmetric and ``D`` is the full
+nonlinear damping of Skjetne, Smogeli & Fossen (2004). The hot path (:meth:`CyberShip2.rk4_step`)
+uses scalar ``math`` arithmetic on precomputed floats; the matrix methods
+(:meth:`CyberShip2.coriolis`, :meth:`CyberShip2.damping`) are the same formulas in matrix form.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, fields
+
+import numpy as np
+
+__all__ = [
+    "PARAMETER_SETS",
+    "SET_A",
+    "SET_B_COMPLETED",
+    "CyberShip2",
+    "CyberShip2Params",
+    "parameter_set",
+]
+
+ArrayLike3 = Sequence[float] | np.ndarray
+
+
+@dataclass(frozen=True)
+class CyberShip2Params:
+    """Rigid-body and hydrodynamic coefficients of CyberShip II (SI units).
+
+    Naming: ``X_uu`` is ``X_{|u|u}``, ``Y_vv`` is ``Y_{|v|v}``, ``Y_rv`` is ``Y_{|r|v}``,
+    ``Y_vr`` is ``Y_{|v|r}``, ``Y_rr`` is ``Y_{|r|r}``, and likewise for ``N_*``. The dotted
+    derivatives (``X_udot`` ...) are added-mass terms. Signs follow Fossen: the hydrodynamic
+    derivatives of a stable hull are mostly negative, and ``D`` is built from their negatives.
+
+    Attributes:
+        name: Label of the set.
+        m: Mass [kg].
+        Iz: Yaw moment of inertia about the body origin [kg m^2].
+        xg: Longitudinal position of the centre of gravity, forward of the origin [m].
+        X_udot: Surge added mass [kg].
+        Y_vdot: Sway added mass [kg].
+        Y_rdot: Sway-yaw added mass [kg m].
+        N_vdot: Yaw-sway added mass [kg m].
+        N_rdot: Yaw added inertia [kg m^2].
+        X_u: Linear surge damping [kg/s].
+        X_uu: Quadratic surge damping ``X_{|u|u}`` [kg/m].
+        X_uuu: Cubic surge damping [kg s/m^2].
+        Y_v: Linear sway damping [kg/s].
+        Y_vv: ``Y_{|v|v}`` [kg/m].
+        Y_rv: ``Y_{|r|v}`` [kg].
+        Y_r: Linear sway-yaw damping [kg m/s].
+        Y_vr: ``Y_{|v|r}`` [kg].
+        Y_rr: ``Y_{|r|r}`` [kg m].
+        N_v: Linear yaw-sway damping [kg m/s].
+        N_vv: ``N_{|v|v}`` [kg].
+        N_rv: ``N_{|r|v}`` [kg m].
+        N_r: Linear yaw damping [kg m^2/s].
+        N_vr: ``N_{|v|r}`` [kg m].
+        N_rr: ``N_{|r|r}`` [kg m^2].
+    """
+
+    name: str
+    m: float
+    Iz: float
+    xg: float
+    X_udot: float
+    Y_vdot: float
+    Y_rdot: float
+    N_vdot: float
+    N_rdot: float
+    X_u: float
+    X_uu: float
+    X_uuu: float
+    Y_v: float
+    Y_vv: float
+    Y_rv: float
+    Y_r: float
+    Y_vr: float
+    Y_rr: float
+    N_v: float
+    N_vv: float
+    N_rv: float
+    N_r: float
+    N_vr: float
+    N_rr: float
+
+    def mass_matrix(self) -> np.ndarray:
+        """Return the constant inertia matrix ``M = M_RB + M_A``.
+
+        Returns:
+            (3, 3) array ``[[m - X_udot, 0, 0], [0, m - Y_vdot, m xg - Y_rdot],
+            [0, m xg - N_vdot, Iz - N_rdot]]`` in body-frame units (kg, kg m, kg m^2).
+        """
+        m, xg = self.m, self.xg
+        return np.array(
+            [
+                [m - self.X_udot, 0.0, 0.0],
+                [0.0, m - self.Y_vdot, m * xg - self.Y_rdot],
+                [0.0, m * xg - self.N_vdot, self.Iz - self.N_rdot],
+            ]
+        )
+
+
+# Set B-completed (spec §2.2): the paper's Table 2 (Skjetne, Fossen & Kokotovic 2005) with
+# xg = 0.046 instead of the typo 0.460, completed by the Set A values of the seven coefficients
+# Table 2 omits (Y_rv, Y_vr, Y_rr, N_r, N_vr, N_rv, N_rr).
+SET_B_COMPLETED = CyberShip2Params(
+    name="B_completed",
+    m=23.8,
+    Iz=1.76,
+    xg=0.046,
+    X_udot=-2.0,
+    Y_vdot=-10.0,
+    Y_rdot=0.0,
+    N_vdot=0.0,
+    N_rdot=-1.0,
+    X_u=-0.7225,
+    X_uu=-1.3274,
+    X_uuu=-5.8664,
+    Y_v=-0.8612,
+    Y_vv=-36.2823,
+    Y_rv=-0.805,
+    Y_r=0.1079,
+    Y_vr=-0.845,
+    Y_rr=-3.45,
+    N_v=0.1052,
+    N_vv=5.0437,
+    N_rv=0.13,
+    N_r=-1.9,
+    N_vr=0.08,
+    N_rr=-0.75,
+)
+
+# Set A (spec §2.2): Skjetne, Smogeli & Fossen (2004), MIC 25(1):3-27.
+SET_A = CyberShip2Params(
+    name="A",
+    m=23.8,
+    Iz=1.76,
+    xg=0.046,
+    X_udot=-2.0,
+    Y_vdot=-10.0,
+    Y_rdot=0.0,
+    N_vdot=0.0,
+    N_rdot=-1.0,
+    X_u=-0.72253,
+    X_uu=-1.32742,
+    X_uuu=-5.86643,
+    Y_v=-0.88965,
+    Y_vv=-36.47287,
+    Y_rv=-0.805,
+    Y_r=-7.250,
+    Y_vr=-0.845,
+    Y_rr=-3.450,
+    N_v=0.03130,
+    N_vv=3.95645,
+    N_rv=0.130,
+    N_r=-1.900,
+    N_vr=0.080,
+    N_rr=-0.750,
+)
+
+PARAMETER_SETS: dict[str, CyberShip2Params] = {
+    "B_completed": SET_B_COMPLETED,
+    "A": SET_A,
+}
+
+
+def parameter_set(name: str) -> CyberShip2Params:
+    """Look up a named parameter set.
+
+    Args:
+        name: ``"B_completed"`` (default plant) or ``"A"``.
+
+    Returns:
+        The frozen parameter set.
+
+    Raises:
+        ValueError: If ``name`` is not a known set; the message lists the valid names.
+    """
+    try:
+        return PARAMETER_SETS[name]
+    except (KeyError, TypeError):
+        valid = ", ".join(repr(k) for k in PARAMETER_SETS)
+        raise ValueError(f"unknown CyberShip II parameter set {name!r}; valid: {valid}") from None
+
+
+def _vec3(a: ArrayLike3) -> list[float]:
+    """Return ``a`` as a list of three Python floats (fast for ndarrays and sequences)."""
+    if type(a) is np.ndarray:
+        out = a.tolist()
+    else:
+        out = [float(a[0]), float(a[1]), float(a[2])]
+    if len(out) != 3:
+        raise ValueError(f"expected a 3-vector, got length {len(out)}")
+    return out
+
+
+def _disturbance_sampler(
+    disturbance: Callable[[float], ArrayLike3] | None,
+) -> Callable[[float], Sequence[float]] | None:
+    """Return a ``t -> (dX, dY, dN)`` float sampler for ``disturbance`` (``None`` if absent).
+
+    Objects exposing ``components(t)`` (as :class:`usv_sim.disturbance.PaperDisturbance`
+    does) are sampled through it, which avoids building a numpy array per RK4 stage.
+    """
+    if disturbance is None:
+        return None
+    fast = getattr(disturbance, "components", None)
+    if fast is not None:
+        return fast
+    return lambda t: _vec3(disturbance(t))
+
+
+class CyberShip2:
+    """CyberShip II plant: ``eta_dot = R(psi) nu``, ``M nu_dot + C nu + D nu = tau + delta``.
+
+    Frames: ``eta = [x north m, y east m, psi rad clockwise from north]`` (NED world),
+    ``nu = [u m/s, v m/s, r rad/s]`` (body FRD), ``tau = delta-units = [X N, Y N, N N·m]``
+    (body frame).
+
+    Attributes:
+        params: The parameter set in use.
+    """
+
+    def __init__(self, params: CyberShip2Params | None = None) -> None:
+        """Build the plant and precompute the scalar coefficients.
+
+        Args:
+            params: Parameter set; defaults to :data:`SET_B_COMPLETED`.
+
+        Raises:
+            ValueError: If ``M`` is not symmetric positive definite (for instance with the
+                paper's misprinted ``xg = 0.460``), which would make the kinetic energy
+                indefinite.
+        """
+        p = SET_B_COMPLETED if params is None else params
+        self.params = p
+        M = p.mass_matrix()
+        if not np.all(np.isfinite(M)):
+            raise ValueError(f"mass matrix of parameter set {p.name!r} has non-finite entries")
+        if not np.allclose(M, M.T, rtol=1e-12, atol=1e-12):
+            raise ValueError(
+                f"mass matrix M = M_RB + M_A of parameter set {p.name!r} is not symmetric "
+                f"(m23 = {M[1, 2]:.6g} != m32 = {M[2, 1]:.6g}; need Y_rdot == N_vdot), "
+                "so it is not symmetric positive definite"
+            )
+        eig = np.linalg.eigvalsh(M)
+        if eig[0] <= 0.0:
+            raise ValueError(
+                f"mass matrix M = M_RB + M_A of parameter set {p.name!r} is not positive "
+                f"definite (eigenvalues {np.array2string(eig, precision=4)}; sway-yaw "
+                f"determinant m22*m33 - m23^2 = {M[1, 1] * M[2, 2] - M[1, 2] ** 2:.4g}): the "
+                f"kinetic energy would be indefinite. xg = {p.xg} m is implausible for "
+                "CyberShip II; the paper's 0.460 is a typo for 0.046 (spec §2.3)"
+            )
+        self._M = M
+        self._M.setflags(write=False)
+        # Scalar coefficients for the hot path.
+        m11, m22, m23, m32, m33 = M[0, 0], M[1, 1], M[1, 2], M[2, 1], M[2, 2]
+        det = m22 * m33 - m23 * m32
+        i11 = 1.0 / m11
+        i22, i23, i32, i33 = m33 / det, -m23 / det, -m32 / det, m22 / det
+        M_inv = np.array([[i11, 0.0, 0.0], [0.0, i22, i23], [0.0, i32, i33]])
+        M_inv.setflags(write=False)
+        self._M_inv = M_inv
+        self._rhs = _make_rhs(
+            float(m11),
+            float(m22),
+            float(0.5 * (m23 + m32)),
+            float(i11),
+            float(i22),
+            float(i23),
+            float(i32),
+            float(i33),
+            p,
+        )
+
+    @property
+    def M(self) -> np.ndarray:
+        """Constant inertia matrix ``M = M_RB + M_A`` (3, 3), read-only."""
+        return self._M
+
+    @property
+    def M_inv(self) -> np.ndarray:
+        """Inverse inertia matrix ``M^-1`` (3, 3), read-only."""
+        return self._M_inv
+
+    # ------------------------------------------------------------------ matrix forms
+    def coriolis(self, nu: ArrayLike3) -> np.ndarray:
+        """Coriolis-centripetal matrix ``C(nu) = C_RB(nu) + C_A(nu)`` (skew-symmetric).
+
+        Args:
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]``.
+
+        Returns:
+            (3, 3) array ``[[0, 0, c13], [0, 0, c23], [-c13, -c23, 0]]`` with
+            ``c13 = -m22 v - (m23 + m32)/2 r`` and ``c23 = m11 u``; ``C(nu) nu`` is in
+            ``[N, N, N·m]``.
+        """
+        u, v, r = _vec3(nu)
+        M = self._M
+        c13 = -M[1, 1] * v - 0.5 * (M[1, 2] + M[2, 1]) * r
+        c23 = M[0, 0] * u
+        return np.array([[0.0, 0.0, c13], [0.0, 0.0, c23], [-c13, -c23, 0.0]])
+
+    def damping(self, nu: ArrayLike3) -> np.ndarray:
+        """Nonlinear damping matrix ``D(nu)`` of spec §2.1.
+
+        Args:
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]``.
+
+        Returns:
+            (3, 3) array ``[[d11, 0, 0], [0, d22, d23], [0, d32, d33]]``; ``D(nu) nu`` is in
+            ``[N, N, N·m]``.
+        """
+        u, v, r = _vec3(nu)
+        p = self.params
+        au, av, ar = abs(u), abs(v), abs(r)
+        d11 = -p.X_u - p.X_uu * au - p.X_uuu * u * u
+        d22 = -p.Y_v - p.Y_vv * av - p.Y_rv * ar
+        d23 = -p.Y_r - p.Y_vr * av - p.Y_rr * ar
+        d32 = -p.N_v - p.N_vv * av - p.N_rv * ar
+        d33 = -p.N_r - p.N_vr * av - p.N_rr * ar
+        return np.array([[d11, 0.0, 0.0], [0.0, d22, d23], [0.0, d32, d33]])
+
+    # ------------------------------------------------------------------ dynamics
+    def state_derivative(
+        self,
+        eta: ArrayLike3,
+        nu: ArrayLike3,
+        tau: ArrayLike3,
+        delta: ArrayLike3 | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Evaluate the model right-hand side.
+
+        Args:
+            eta: World pose ``[x m, y m, psi rad]`` (NED, psi clockwise from north).
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]`` (FRD).
+            tau: Body control input ``[X N, Y N, N N·m]``.
+            delta: Body-frame disturbance ``[N, N, N·m]``; ``None`` means zero.
+
+        Returns:
+            ``(eta_dot, nu_dot)``: ``eta_dot = R(psi) nu`` in ``[m/s, m/s, rad/s]`` and
+            ``nu_dot = M^-1 (tau + delta - C(nu) nu - D(nu) nu)`` in
+            ``[m/s^2, m/s^2, rad/s^2]``.
+        """
+        psi = _vec3(eta)[2]
+        u, v, r = _vec3(nu)
+        X, Y, N = _vec3(tau)
+        if delta is not None:
+            dX, dY, dN = _vec3(delta)
+            X, Y, N = X + dX, Y + dY, N + dN
+        xd, yd, pd, ud, vd, rd = self._rhs(psi, u, v, r, X, Y, N)
+        return np.array([xd, yd, pd]), np.array([ud, vd, rd])
+
+    def lumped_uncertainty(
+        self, eta: ArrayLike3, nu: ArrayLike3, delta: ArrayLike3 | None
+    ) -> np.ndarray:
+        """Lumped uncertainty ``f_u = R(psi) M^-1 [delta - (C(nu) + D(nu)) nu]`` (spec §2.4).
+
+        With ``x1 = eta`` and ``x2 = R(psi) nu`` the plant reads
+        ``x1_ddot = S(r) x2 + R(psi) M^-1 tau + f_u``; ``f_u`` is the ground truth an
+        estimator (e.g. the RBF network) is compared with.
+
+        Args:
+            eta: World pose ``[x m, y m, psi rad]``.
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]``.
+            delta: Body-frame disturbance ``[N, N, N·m]``; ``None`` means zero.
+
+        Returns:
+            World-frame ``f_u`` (3,) in ``[m/s^2, m/s^2, rad/s^2]``.
+        """
+        psi = _vec3(eta)[2]
+        u, v, r = _vec3(nu)
+        X, Y, N = (0.0, 0.0, 0.0) if delta is None else _vec3(delta)
+        _, _, _, ud, vd, rd = self._rhs(psi, u, v, r, X, Y, N)
+        c, s = math.cos(psi), math.sin(psi)
+        return np.array([c * ud - s * vd, s * ud + c * vd, rd])
+
+    def kinetic_energy(self, nu: ArrayLike3) -> float:
+        """Kinetic energy ``0.5 nu^T M nu`` [J] (rigid body plus added mass).
+
+        Args:
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]``.
+        """
+        u, v, r = _vec3(nu)
+        M = self._M
+        return 0.5 * float(
+            M[0, 0] * u * u + M[1, 1] * v * v + (M[1, 2] + M[2, 1]) * v * r + M[2, 2] * r * r
+        )
+
+    def rk4_step(
+        self,
+        eta: ArrayLike3,
+        nu: ArrayLike3,
+        tau: ArrayLike3,
+        dt: float,
+        t: float = 0.0,
+        disturbance: Callable[[float], ArrayLike3] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Advance the state by one classic Runge-Kutta-4 step.
+
+        ``tau`` is held constant over ``[t, t + dt]`` (zero-order hold). The disturbance is
+        sampled at the RK stage times ``t``, ``t + dt/2`` (once, used by stages 2 and 3) and
+        ``t + dt``. ``psi`` is integrated continuously (not wrapped).
+
+        Args:
+            eta: World pose ``[x m, y m, psi rad]`` at ``t`` (NED, psi clockwise from north).
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]`` at ``t`` (FRD).
+            tau: Body control input ``[X N, Y N, N N·m]``, held over the step.
+            dt: Step length [s].
+            t: Time at the start of the step [s]; only used to sample ``disturbance``.
+            disturbance: Callable ``t -> [dX N, dY N, dN N·m]`` (body frame), or ``None``.
+                If it has a ``components(t)`` method returning three floats, that is used
+                instead (faster).
+
+        Returns:
+            ``(eta, nu)`` at ``t + dt`` as new (3,) arrays.
+        """
+        x, y, psi = _vec3(eta)
+        u, v, r = _vec3(nu)
+        X, Y, N = _vec3(tau)
+        f = self._rhs
+        h = float(dt)
+        h2 = 0.5 * h
+        sample = _disturbance_sampler(disturbance)
+        if sample is None:
+            X0 = X1 = X2 = X
+            Y0 = Y1 = Y2 = Y
+            N0 = N1 = N2 = N
+        else:
+            t = float(t)
+            a, b, c = sample(t)
+            X0, Y0, N0 = X + a, Y + b, N + c
+            a, b, c = sample(t + h2)
+            X1, Y1, N1 = X + a, Y + b, N + c
+            a, b, c = sample(t + h)
+            X2, Y2, N2 = X + a, Y + b, N + c
+
+        k1x, k1y, k1p, k1u, k1v, k1r = f(psi, u, v, r, X0, Y0, N0)
+        k2x, k2y, k2p, k2u, k2v, k2r = f(
+            psi + h2 * k1p, u + h2 * k1u, v + h2 * k1v, r + h2 * k1r, X1, Y1, N1
+        )
+        k3x, k3y, k3p, k3u, k3v, k3r = f(
+            psi + h2 * k2p, u + h2 * k2u, v + h2 * k2v, r + h2 * k2r, X1, Y1, N1
+        )
+        k4x, k4y, k4p, k4u, k4v, k4r = f(
+            psi + h * k3p, u + h * k3u, v + h * k3v, r + h * k3r, X2, Y2, N2
+        )
+        h6 = h / 6.0
+        return (
+            np.array(
+                [
+                    x + h6 * (k1x + 2.0 * (k2x + k3x) + k4x),
+                    y + h6 * (k1y + 2.0 * (k2y + k3y) + k4y),
+                    psi + h6 * (k1p + 2.0 * (k2p + k3p) + k4p),
+                ]
+            ),
+            np.array(
+                [
+                    u + h6 * (k1u + 2.0 * (k2u + k3u) + k4u),
+                    v + h6 * (k1v + 2.0 * (k2v + k3v) + k4v),
+                    r + h6 * (k1r + 2.0 * (k2r + k3r) + k4r),
+                ]
+            ),
+        )
+
+    def __repr__(self) -> str:
+        return f"CyberShip2(params={self.params.name!r})"
+
+
+def _make_rhs(
+    m11: float,
+    m22: float,
+    m23s: float,
+    i11: float,
+    i22: float,
+    i23: float,
+    i32: float,
+    i33: float,
+    p: CyberShip2Params,
+) -> Callable[..., tuple[float, float, float, float, float, float]]:
+    """Build the scalar right-hand side ``(psi, u, v, r, X, Y, N) -> (eta_dot, nu_dot)``.
+
+    The coefficients live in closure cells (fast to read). ``X, Y, N`` are the total
+    body-frame generalized forces ``tau + delta`` [N, N, N·m]; ``m23s = (m23 + m32)/2``.
+
+    ``C(nu) nu = [c13 r, c23 r, -c13 u - c23 v]`` and
+    ``D(nu) nu = [d11 u, d22 v + d23 r, d32 v + d33 r]`` with the entries of spec §2.1.
+    """
+    vals = {fld.name: float(getattr(p, fld.name)) for fld in fields(p) if fld.name != "name"}
+    Xu, Xuu, Xuuu = vals["X_u"], vals["X_uu"], vals["X_uuu"]
+    Yv, Yvv, Yrv = vals["Y_v"], vals["Y_vv"], vals["Y_rv"]
+    Yr, Yvr, Yrr = vals["Y_r"], vals["Y_vr"], vals["Y_rr"]
+    Nv, Nvv, Nrv = vals["N_v"], vals["N_vv"], vals["N_rv"]
+    Nr, Nvr, Nrr = vals["N_r"], vals["N_vr"], vals["N_rr"]
+    cos, sin = math.cos, math.sin
+
+    def rhs(
+        psi: float, u: float, v: float, r: float, X: float, Y: float, N: float
+    ) -> tuple[float, float, float, float, float, float]:
+        c = cos(psi)
+        s = sin(psi)
+        au = u if u >= 0.0 else -u
+        av = v if v >= 0.0 else -v
+        ar = r if r >= 0.0 else -r
+        c13 = -m22 * v - m23s * r
+        c23 = m11 * u
+        d11 = -Xu - Xuu * au - Xuuu * u * u
+        d22 = -Yv - Yvv * av - Yrv * ar
+        d23 = -Yr - Yvr * av - Yrr * ar
+        d32 = -Nv - Nvv * av - Nrv * ar
+        d33 = -Nr - Nvr * av - Nrr * ar
+        F1 = X - c13 * r - d11 * u
+        F2 = Y - c23 * r - d22 * v - d23 * r
+        F3 = N + c13 * u + c23 * v - d32 * v - d33 * r
+        return (
+            c * u - s * v,
+            s * u + c * v,
+            r,
+            i11 * F1,
+            i22 * F2 + i23 * F3,
+            i32 * F2 + i33 * F3,
+        )
+
+    return rhs
