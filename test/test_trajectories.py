@@ -58,7 +58,7 @@ def test_sampled_reference_reproduces_analytic():
     ref = Circle()
     stamps, poses = sample_poses(ref, 0.0, 70.0, 0.05)
     assert stamps.shape == (1401,) and poses.shape == (1401, 3)
-    rebuilt = SampledReference(stamps, poses, initial_rest=True)
+    rebuilt = SampledReference(stamps, poses)
     for t in (0.0, 0.013, 3.21, 31.4, 62.9):
         a, b = ref.sample(t), rebuilt.sample(t)
         assert b.x_r == pytest.approx(a.x_r, abs=2e-6)
@@ -88,3 +88,16 @@ def test_sampled_reference_rejects_bad_paths(stamps, message):
     poses = np.zeros((len(stamps), 3))
     with pytest.raises(ValueError, match=message):
         SampledReference(np.array(stamps), poses)
+
+
+def test_waypoint_reference_passes_through_points_at_speed():
+    from usv_control.trajectories import waypoint_reference
+    pts = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0]])
+    ref = waypoint_reference(pts, 0.5)
+    assert ref.duration == pytest.approx(14.0)
+    assert ref.sample(8.0).x_r[:2] == pytest.approx([4.0, 0.0], abs=1e-3)
+    assert ref.sample(14.0).x_r[:2] == pytest.approx([4.0, 3.0], abs=1e-6)
+    s = ref.sample(2.0)
+    assert s.x_r[2] == pytest.approx(math.atan2(s.x_r_dot[1], s.x_r_dot[0]), abs=1e-3)
+    with pytest.raises(ValueError, match="differ"):
+        waypoint_reference(np.array([[0.0, 0.0], [0.0, 0.0]]), 1.0)

@@ -9,14 +9,11 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-
-import numpy as np
 
 from usv_control.bounds import total_time_bound
 from usv_control.controllers import ControllerConfig, make_controller
@@ -30,16 +27,12 @@ from usv_control.scenario import (
     make_reference,
 )
 from usv_control.trajectories import Reference, SampledReference, sample_poses
-from usv_sim.cybership2 import CyberShip2, parameter_set
-from usv_sim.disturbance import PaperDisturbance
+from usv_sim.cybership2 import parameter_set
+from usv_sim.simulation import VesselSimulation
 
 __all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate"]
 
 Progress = Callable[[str], None]
-
-#: Body speed [m/s or rad/s] beyond which a run is declared diverged and stopped.
-DIVERGENCE_SPEED = 50.0
-
 
 def _stderr(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
@@ -67,14 +60,18 @@ def plan_runs(scenario: Scenario) -> list[RunSpec]:
     return runs
 
 
-def reference_for(scenario: Scenario, duration_s: float | None = None) -> Reference:
-    """The reference the controller sees: analytic, or rebuilt from a sampled path."""
+def reference_for(scenario: Scenario) -> Reference:
+    """The reference the controller sees: analytic, or rebuilt from a sampled path.
+
+    The ``path`` pipeline samples exactly what the trajectory node publishes (one path of
+    ``horizon_s`` from t = 0) and rebuilds it as the controller node does.
+    """
     reference = make_reference(scenario.trajectory)
     if scenario.experiment.reference_pipeline is ReferencePipeline.ANALYTIC:
         return reference
-    horizon = (duration_s or scenario.experiment.duration_s) + 1.0
-    stamps, poses = sample_poses(reference, 0.0, horizon, scenario.trajectory.path_period_s)
-    return SampledReference(stamps, poses, initial_rest=True)
+    stamps, poses = sample_poses(reference, 0.0, scenario.trajectory_node.horizon_s,
+                                 scenario.trajectory.path_period_s)
+    return SampledReference(stamps, poses)
 
 
 def simulate(run: RunSpec, reference: Reference, duration_s: float, control_period_s: float,
@@ -86,40 +83,34 @@ def simulate(run: RunSpec, reference: Reference, duration_s: float, control_peri
         reference: Reference fed to the controller (world NED).
         duration_s: Simulated time [s].
         control_period_s: Control period [s]; an integer multiple of the simulator step.
+            The run stops early (``meta["diverged_at_s"]``) if the vessel diverges.
         progress: Called with a one-line status every 10 % (None: silent).
     """
     sim = run.simulator
-    substeps = round(control_period_s / sim.step_s)
-    if substeps < 1 or not math.isclose(substeps * sim.step_s, control_period_s,
-                                        rel_tol=1e-9):
-        raise ValueError(f"control period {control_period_s} s is not a multiple of the "
-                         f"simulator step {sim.step_s} s")
-    plant = CyberShip2(parameter_set(sim.parameter_set))
-    disturbance = PaperDisturbance(scale=sim.disturbance_scale)
+    vessel = VesselSimulation(parameter_set(sim.parameter_set), sim.step_s,
+                              sim.disturbance_scale, sim.initial_pose_ned, sim.initial_velocity)
     controller = make_controller(run.controller, control_period_s)
     steps = int(round(duration_s / control_period_s))
     log = RunLogBuffer(steps + 1)
-    eta = np.array(sim.initial_pose_ned, dtype=float)
-    nu = np.array(sim.initial_velocity, dtype=float)
     wall0 = time.perf_counter()
     next_report = 0.1
     diverged_at = None
     for k in range(steps + 1):
         t = k * control_period_s
         ref = reference.sample(t)
+        eta, nu = vessel.eta, vessel.nu
         tau = controller.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
-        delta = disturbance(t)
         state = controller.state
+        delta = vessel.current_disturbance()
         log.append(t, eta=eta, nu=nu, x_r=ref.x_r, x_r_dot=ref.x_r_dot,
                    x_r_ddot=ref.x_r_ddot, tau=tau, error=state.error, surface=state.surface,
-                   f_hat=state.f_hat, f_u=plant.lumped_uncertainty(eta, nu, delta),
+                   f_hat=state.f_hat, f_u=vessel.plant.lumped_uncertainty(eta, nu, delta),
                    delta=delta)
         if k == steps:
             break
-        for j in range(substeps):
-            eta, nu = plant.rk4_step(eta, nu, tau, sim.step_s, t + j * sim.step_s,
-                                     disturbance)
-        if not (np.isfinite(nu).all() and np.abs(nu).max() < DIVERGENCE_SPEED):
+        vessel.set_command(tau)
+        vessel.advance(control_period_s)
+        if not vessel.healthy:
             diverged_at = t
             break
         if progress is not None and k >= next_report * steps:

@@ -200,6 +200,24 @@ class _CaputoShift:
             self._first = []
         return np.zeros_like(x, dtype=_FLOAT)
 
+    def bulk(self, history: np.ndarray) -> np.ndarray:
+        """Shift a whole history ``x_0 .. x_{K-1}`` of a fresh operator (state as after K calls)."""
+        m, count = self.m, history.shape[0]
+        out = np.zeros_like(history)
+        for k in range(min(m, count)):
+            self(history[k], k)
+        if count > m:
+            ks = np.arange(m, count, dtype=_FLOAT).reshape((-1,) + (1,) * (history.ndim - 1))
+            poly = np.zeros_like(history[m:])
+            coef = np.ones_like(ks)
+            for i, d in enumerate(self._diffs):
+                poly += coef * d
+                coef = coef * (ks - i) / (i + 1)
+            out[m:] = history[m:] - poly
+            if m == 2:
+                self._ramp[...] = self._x0 + (count - 1) * self._d1
+        return out
+
 
 def _caputo_degree(order: float, initialisation: Initialisation) -> int:
     """Number ``m = ceil(order)`` of initial-value terms removed (0 for RL or order <= 0)."""
@@ -348,18 +366,21 @@ class GrunwaldLetnikov:
         """Bulk-load past samples (a benchmarking/test helper, not for the control loop).
 
         Equivalent to calling ``update`` on each row of ``history`` (oldest first) and discarding
-        the outputs, at the cost of one copy. Only valid on a freshly reset RL operator.
+        the outputs, at the cost of a few vectorised passes. Only valid on a fresh (or freshly
+        reset) operator.
 
         Args:
-            history: Array of shape ``(K, *sample_shape)``.
+            history: Array of shape ``(K, *sample_shape)``, oldest sample first.
+
+        Raises:
+            ValueError: If the operator has already seen samples or the row shape is wrong.
         """
-        if self._k != 0 or self._caputo.m:
-            raise ValueError("_prefill needs a freshly reset operator with RL initialisation")
-        h = np.asarray(history, dtype=_FLOAT)
+        h = _check_history(history, self._k, self._shape)
         if self._shape is None:
             self._allocate(h.shape[1:])
-        elif h.shape[1:] != self._shape:
-            raise ValueError(f"history rows have shape {h.shape[1:]}, expected {self._shape}")
+        count = h.shape[0]
+        if self._caputo.m:
+            h = self._caputo.bulk(h)
         if self.memory is not None:
             h = h[-self.memory:]
         while self._hist.shape[0] < h.shape[0] + 1:
@@ -368,7 +389,19 @@ class GrunwaldLetnikov:
         cap = self._hist.shape[0]
         self._hist[cap - h.shape[0]:] = h[::-1]
         self._pos = cap - h.shape[0]
-        self._k = int(np.asarray(history).shape[0])
+        self._k = count
+
+
+def _check_history(history: np.ndarray, steps: int,
+                   shape: tuple[int, ...] | None) -> np.ndarray:
+    if steps != 0:
+        raise ValueError("_prefill needs a fresh (or freshly reset) operator")
+    h = np.asarray(history, dtype=_FLOAT)
+    if h.ndim < 1:
+        raise ValueError("history must have shape (K, *sample_shape)")
+    if shape is not None and h.shape[1:] != shape:
+        raise ValueError(f"history rows have shape {h.shape[1:]}, expected {shape}")
+    return h
 
 
 def _soe_nodes(r: float, exact_window: int, horizon_steps: float,
@@ -404,8 +437,9 @@ def _soe_nodes(r: float, exact_window: int, horizon_steps: float,
     xb = float(x[-1])
     u_b = math.exp(xb)
     q = [math.exp(-(1.0 + r + p) * node_step) for p in range(4)]
-    s0 = node_step * math.exp((1.0 + r) * xb) * q[0] / (1.0 - q[0])
-    m = [q[p] * (1.0 - q[0]) / (q[0] * (1.0 - q[p])) for p in range(4)]
+    one_minus_q = [-math.expm1(-(1.0 + r + p) * node_step) for p in range(4)]
+    s0 = node_step * math.exp((1.0 + r) * xb) * q[0] / one_minus_q[0]
+    m = [q[p] * one_minus_q[0] / (q[0] * one_minus_q[p]) for p in range(4)]
     a0, a1 = np.linalg.solve(np.array([[m[0], m[1]], [m[1], m[2]]]), -np.array([m[2], m[3]]))
     disc = math.sqrt(a1 * a1 - 4.0 * a0)
     v = np.array([(-a1 - disc) / 2.0, (-a1 + disc) / 2.0])
@@ -627,6 +661,70 @@ class BoundedGrunwaldLetnikov:
         if self._ndim > 1:
             return np.reshape(y, self._shape)
         return y
+
+    def _prefill(self, history: np.ndarray, chunk: int = 8192) -> None:
+        """Bulk-load past samples (a benchmarking/test helper, not for the control loop).
+
+        Builds the state that ``update`` would have after the rows of ``history`` (oldest
+        first), with vectorised passes: the modes are advanced ``chunk`` samples at a time.
+        Equal to streaming up to rounding.
+
+        Args:
+            history: Array of shape ``(K, *sample_shape)``, oldest sample first.
+            chunk: Samples per vectorised step of the mode recursion.
+
+        Raises:
+            ValueError: If the operator has already seen samples or the row shape is wrong.
+        """
+        h = _check_history(history, self._k, self._shape)
+        if self._shape is None:
+            self._allocate(h.shape[1:])
+        count = h.shape[0]
+        if count == 0:
+            return
+        if self._caputo.m:
+            h = self._caputo.bulk(h)
+        n = self._n
+        for state in self._int_state:
+            if n > 0:
+                state[...] = h[-1]
+                h = np.diff(h, axis=0, prepend=np.zeros((1, *h.shape[1:])))
+            else:
+                h = np.cumsum(h, axis=0)
+                state[...] = h[-1]
+        m = self._fused_m
+        if m:
+            if self._r != 0.0 and count >= m:
+                self._c0 = np.array(h[m - 1], dtype=_FLOAT)
+            h = h.copy()
+            h[:m] = 0.0
+            if self._c0 is not None:
+                h[m:] -= self._c0
+        self._k = count
+        if self._r == 0.0:
+            return
+        n0, nb = self.exact_window, self.block
+        v = h.reshape(count, -1) if self._ndim > 1 else h
+        p = (count - 1) % nb + 1
+        k_fold = count - p  # index of the sample that followed the last fold (0: no fold)
+        # modes: z = sum_{i <= k_fold - 1 - N0} exp(-u (k_fold - 1 - N0 - i)) v_i
+        last = k_fold - 1 - n0
+        z = np.zeros_like(self._z)
+        if last >= 0:
+            u_col = self._u.reshape((-1,) + (1,) * (v.ndim - 1))
+            for start in range(0, last + 1, chunk):
+                stop = min(start + chunk, last + 1)
+                lag = (stop - 1) - np.arange(start, stop, dtype=_FLOAT)
+                z = np.exp(-self._u * (stop - start)).reshape(u_col.shape) * z
+                z += np.exp(-np.outer(self._u, lag)) @ v[start:stop]
+        self._z[...] = z
+        np.multiply(self._z, self._c_col, out=self._tmp)
+        np.matmul(self._phase, self._tmp, out=self._tail)
+        # window rows B-p .. B+N0-1: v_{K-1}, v_{K-2}, ... (zeros before the first sample)
+        self._buf.fill(0.0)
+        rows = min(n0 + p, count)
+        self._buf[nb - p:nb - p + rows] = v[count - rows:][::-1]
+        self._p = p
 
     def _tail_weights(self, j: np.ndarray) -> np.ndarray:
         """Unscaled order-``r`` weights as represented by the operator (test helper).

@@ -35,7 +35,7 @@ class ParamSpec:
         low: Lowest valid value (numbers), or None.
         high: Highest valid value, or None.
         choices: Valid strings (enums), or None.
-        length: Required length of a float tuple, or None for scalars.
+        length: Required length of a float tuple, or None (scalars, or any length).
         open_low: The low bound itself is invalid (``value > low``).
     """
 
@@ -51,7 +51,7 @@ class ParamSpec:
     @property
     def kind(self) -> type:
         """Python type of the value: float, int, bool, str or tuple."""
-        return tuple if self.length is not None else type(self.default)
+        return tuple if isinstance(self.default, tuple) else type(self.default)
 
     def range_text(self) -> str:
         """Human-readable valid range."""
@@ -63,8 +63,9 @@ class ParamSpec:
         hi = "inf" if self.high is None else f"{self.high:g}"
         bracket = "(" if self.open_low or self.low is None else "["
         text = f"{bracket}{lo}, {hi}]"
-        if self.length is not None:
-            text = f"{self.length} values, each in {text}"
+        if self.kind is tuple:
+            count = "a list of floats" if self.length is None else f"{self.length} floats"
+            text = f"{count}, each in {text}"
         return text
 
     def validate(self, value: Any, where: str = "") -> Any:
@@ -87,7 +88,7 @@ class ParamSpec:
             return value
         if kind is tuple:
             if isinstance(value, str) or not hasattr(value, "__len__") or \
-                    len(value) != self.length:
+                    (self.length is not None and len(value) != self.length):
                 raise ParamError(bad)
             return tuple(self._number(v, bad) for v in value)
         return self._number(value, bad)
@@ -131,7 +132,7 @@ def specs_of(cls: type, prefix: str = "") -> list[ParamSpec]:
             choices = tuple(str(m.value) for m in type(default))
             default = str(default.value)
         elif isinstance(default, tuple):
-            length = len(default)
+            length = len(default) or None  # an empty default: any length
         out.append(ParamSpec(name=prefix + f.name, default=default,
                              description=f.metadata["description"], low=f.metadata["low"],
                              high=f.metadata["high"], choices=choices, length=length,

@@ -17,17 +17,31 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
-from usv_control.controllers import CONTROLLER_NAMES, ControllerConfig, controller_config
+from usv_control.controllers import (
+    CONTROLLER_NAMES,
+    ControllerConfig,
+    controller_config,
+    controller_param_specs,
+)
 from usv_control.params import ParamError, ParamSpec, build, flatten, param, specs_of
-from usv_control.trajectories import Circle, FigureEight, Reference, StraightLine
+from usv_control.trajectories import (
+    Circle,
+    FigureEight,
+    Reference,
+    StraightLine,
+    waypoint_reference,
+)
 from usv_sim.cybership2 import PARAMETER_SETS
 
 __all__ = [
     "ABLATIONS", "Ablation", "ControllerNodeConfig", "ExperimentConfig", "ReferencePipeline",
     "Scenario", "SimulatorConfig", "TrajectoryConfig", "load_scenario", "make_reference",
-    "simulator_param_specs", "trajectory_param_specs",
+    "SimMode", "SimulatorNodeConfig", "Trigger", "TrajectoryNodeConfig",
+    "controller_node_param_specs", "simulator_param_specs", "split_build",
+    "trajectory_param_specs",
 ]
 
 
@@ -57,6 +71,10 @@ class TrajectoryConfig:
     """Reference trajectory settings (node ``usv_trajectory``)."""
 
     shape: str = "circle"
+    waypoints_ned: tuple[float, ...] = param((), "waypoints [x0, y0, x1, y1, ...] (NED, m) "
+                                             "for shape waypoints", -1e6, 1e6)
+    waypoint_speed_m_s: float = param(0.2, "speed along the waypoints [m/s]", 0.0, 20.0,
+                                      open_low=True)
     origin_ned: tuple[float, float] = param((0.1, 0.1), "start point [x north m, y east m]",
                                             -1e6, 1e6)
     ramp_time_s: float = param(2.0, "time constant of the start-from-rest ramp [s]", 0.0, 1e3)
@@ -72,7 +90,7 @@ class TrajectoryConfig:
     path_period_s: float = param(0.05, "spacing of the published path poses [s]", 1e-3, 10.0)
 
 
-SHAPES = ("circle", "line", "figure_eight")
+SHAPES = ("circle", "line", "figure_eight", "waypoints")
 
 
 def make_reference(config: TrajectoryConfig) -> Reference:
@@ -87,6 +105,12 @@ def make_reference(config: TrajectoryConfig) -> Reference:
     if config.shape == "figure_eight":
         return FigureEight(config.eight_length_m, config.eight_width_m,
                            config.eight_rate_rad_s, config.ramp_time_s, origin)
+    if config.shape == "waypoints":
+        points = np.asarray(config.waypoints_ned, dtype=float)
+        if points.size < 4 or points.size % 2:
+            raise ParamError("waypoints_ned: give at least 2 points as a flat list "
+                             "[x0, y0, x1, y1, ...] (NED, m)")
+        return waypoint_reference(points.reshape(-1, 2), config.waypoint_speed_m_s)
     raise ParamError(f"shape: {config.shape!r} is not one of " + ", ".join(SHAPES))
 
 
@@ -120,12 +144,63 @@ ABLATIONS: dict[str, Ablation] = {
 }
 
 
+class Trigger(enum.Enum):
+    """What starts a control step in the controller node."""
+
+    TIMER = "timer"        # a timer at rate_hz on the node clock (real vessels, realtime sim)
+    ODOMETRY = "odometry"  # one step per odometry message (lockstep simulation)
+
+
 @dataclass(frozen=True)
 class ControllerNodeConfig:
     """Settings of the controller node that are not gains (section ``usv_controller``)."""
 
     rate_hz: float = param(1000.0, "control rate [Hz]; the control period is 1/rate_hz",
                            0.1, 10000.0)
+    trigger: Trigger = param(Trigger.TIMER, "timer (fixed rate) or odometry (lockstep)")
+    input_timeout_s: float = param(0.5, "zero thrust after this long without a valid state "
+                                   "or reference [s]", 0.0, 60.0, open_low=True)
+    world_frame: str = param("odom", "expected header.frame_id of odometry and path (ENU)")
+    body_frame: str = param("base_link", "expected child_frame_id of odometry (FLU)")
+    diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
+
+
+class SimMode(enum.Enum):
+    """How the simulator node advances time."""
+
+    REALTIME = "realtime"  # wall-clock rate
+    LOCKSTEP = "lockstep"  # one control period per received command, as fast as possible
+
+
+@dataclass(frozen=True)
+class SimulatorNodeConfig:
+    """Settings of the simulator node beyond the plant (section ``usv_simulator``)."""
+
+    mode: SimMode = param(SimMode.REALTIME, "realtime or lockstep")
+    odom_rate_hz: float = param(100.0, "odometry rate [Hz]; lockstep advances 1/odom_rate_hz "
+                                "per command", 0.1, 10000.0)
+    publish_clock: bool = param(False, "publish /clock (the simulator owns time); always on "
+                                "in lockstep")
+    watchdog_s: float = param(0.5, "zero thrust when no command arrived for this long "
+                              "(wall time) [s]", 0.0, 60.0, open_low=True)
+    stop_after_s: float = param(0.0, "end the simulation at this simulated time [s]; "
+                                "0 = run until stopped", 0.0, 1e7)
+    world_frame: str = param("odom", "header.frame_id of the odometry (ENU)")
+    body_frame: str = param("base_link", "child_frame_id of the odometry (FLU)")
+
+
+@dataclass(frozen=True)
+class TrajectoryNodeConfig:
+    """Settings of the trajectory node beyond the shape (section ``usv_trajectory``)."""
+
+    horizon_s: float = param(70.0, "time span covered by each published path [s]", 0.1, 1e5)
+    republish_period_s: float = param(0.0, "publish a new window every this many seconds "
+                                      "(0 = publish once, latched)", 0.0, 1e4)
+    start_at_now: bool = param(True, "the reference starts when the node starts; false: at "
+                               "start_time_s")
+    start_time_s: float = param(0.0, "start time of the reference on the node clock [s]",
+                                0.0, 1e12)
+    world_frame: str = param("odom", "header.frame_id of the path (ENU)")
 
 
 @dataclass(frozen=True)
@@ -149,7 +224,9 @@ class Scenario:
 
     name: str
     simulator: SimulatorConfig
+    simulator_node: SimulatorNodeConfig
     trajectory: TrajectoryConfig
+    trajectory_node: TrajectoryNodeConfig
     controller_values: Mapping[str, Any]
     controller_node: ControllerNodeConfig
     experiment: ExperimentConfig
@@ -168,15 +245,51 @@ class Scenario:
 
 
 def simulator_param_specs() -> list[ParamSpec]:
-    """Declarations of the simulator parameters."""
+    """Declarations of every ``usv_simulator`` parameter."""
     return [ParamSpec("parameter_set", "B_completed", "CyberShip II parameter set",
-                      choices=tuple(PARAMETER_SETS))] + specs_of(SimulatorConfig)
+                      choices=tuple(PARAMETER_SETS))] + specs_of(SimulatorConfig) + \
+        specs_of(SimulatorNodeConfig)
 
 
 def trajectory_param_specs() -> list[ParamSpec]:
-    """Declarations of the trajectory parameters."""
+    """Declarations of every ``usv_trajectory`` parameter."""
     return [ParamSpec("shape", "circle", "reference shape", choices=SHAPES)] + \
-        specs_of(TrajectoryConfig)
+        specs_of(TrajectoryConfig) + specs_of(TrajectoryNodeConfig)
+
+
+def controller_node_param_specs() -> list[ParamSpec]:
+    """Declarations of every ``usv_controller`` parameter (node settings and the law)."""
+    return specs_of(ControllerNodeConfig) + controller_param_specs()
+
+
+#: Parameters ROS 2 itself declares on every node; accepted in any section.
+ROS_BUILTIN_PARAMETERS = ("use_sim_time",)
+
+
+def split_build(values: Mapping[str, Any], classes: tuple[type, ...],
+                choice_specs: tuple[ParamSpec, ...] = (), where: str = "") -> list[Any]:
+    """Build each dataclass of ``classes`` from its own keys of ``values``.
+
+    ``choice_specs`` are string parameters with choices that a dataclass holds as a plain
+    ``str`` field (e.g. ``shape``). Keys nobody owns are refused.
+    """
+    values = {k: v for k, v in values.items() if k not in ROS_BUILTIN_PARAMETERS}
+    owned: set[str] = set()
+    out = []
+    for cls in classes:
+        names = {spec.name for spec in specs_of(cls)}
+        choices = [spec for spec in choice_specs
+                   if spec.name in {f.name for f in dataclasses.fields(cls)}]
+        names |= {spec.name for spec in choices}
+        owned |= names
+        sub = {k: v for k, v in values.items() if k in names}
+        extra = {spec.name: spec.validate(sub.pop(spec.name), where)
+                 for spec in choices if spec.name in sub}
+        out.append(dataclasses.replace(build(cls, sub, where=where), **extra))
+    unknown = sorted(set(values) - owned)
+    if unknown:
+        raise ParamError(f"{where}{unknown[0]}: unknown parameter")
+    return out
 
 
 def _section(doc: Mapping[str, Any], node: str, where: str) -> dict[str, Any]:
@@ -188,14 +301,6 @@ def _section(doc: Mapping[str, Any], node: str, where: str) -> dict[str, Any]:
     if unknown:
         raise ParamError(f"{where}: {node}.{unknown[0]}: expected only ros__parameters")
     return flatten(block.get("ros__parameters", {}) or {})
-
-
-def _build_with_choices(cls: type, values: dict[str, Any], choice_specs: list[ParamSpec],
-                        where: str):
-    values = dict(values)
-    extra = {spec.name: spec.validate(values.pop(spec.name), where)
-             for spec in choice_specs if spec.name in values}
-    return dataclasses.replace(build(cls, values, where=where), **extra)
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -227,10 +332,12 @@ def load_scenario(path: str | Path) -> Scenario:
     traj = _section(doc, "usv_trajectory", str(path))
     ctrl = _section(doc, "usv_controller", str(path))
     exp = _section(doc, "usv_experiment", str(path))
-    simulator = _build_with_choices(SimulatorConfig, sim, simulator_param_specs()[:1],
-                                    where + "usv_simulator.")
-    trajectory = _build_with_choices(TrajectoryConfig, traj, trajectory_param_specs()[:1],
-                                     where + "usv_trajectory.")
+    simulator, simulator_node = split_build(
+        sim, (SimulatorConfig, SimulatorNodeConfig), tuple(simulator_param_specs()[:1]),
+        where + "usv_simulator.")
+    trajectory, trajectory_node = split_build(
+        traj, (TrajectoryConfig, TrajectoryNodeConfig), tuple(trajectory_param_specs()[:1]),
+        where + "usv_trajectory.")
     controllers = tuple(exp.pop("controllers", CONTROLLER_NAMES))
     ablations = tuple(exp.pop("ablations", ()))
     exp.pop("name", None)
@@ -243,11 +350,13 @@ def load_scenario(path: str | Path) -> Scenario:
             raise ParamError(f"{where}usv_experiment.ablations: {name!r} is not one of "
                              + ", ".join(ABLATIONS))
     experiment = build(ExperimentConfig, exp, where=where + "usv_experiment.")
-    node_keys = {s.name for s in specs_of(ControllerNodeConfig)}
+    ctrl = {k: v for k, v in ctrl.items() if k not in ROS_BUILTIN_PARAMETERS}
+    node_keys = {spec.name for spec in specs_of(ControllerNodeConfig)}
     node = build(ControllerNodeConfig, {k: v for k, v in ctrl.items() if k in node_keys},
                  where=where + "usv_controller.")
     law = {k: v for k, v in ctrl.items() if k not in node_keys}
-    scenario = Scenario(name=path.stem, simulator=simulator, trajectory=trajectory,
+    scenario = Scenario(name=path.stem, simulator=simulator, simulator_node=simulator_node,
+                        trajectory=trajectory, trajectory_node=trajectory_node,
                         controller_values=law, controller_node=node, experiment=experiment,
                         controllers=controllers, ablations=ablations, source=path)
     # validate the controller section now, so a bad gain fails before any run starts

@@ -23,7 +23,7 @@ from scipy.interpolate import CubicSpline
 
 __all__ = [
     "Circle", "FigureEight", "RampedPhase", "Reference", "ReferenceSample", "SampledReference",
-    "StraightLine", "sample_poses",
+    "StraightLine", "sample_poses", "waypoint_reference",
 ]
 
 
@@ -169,6 +169,30 @@ class FigureEight(_CurveReference):
                 np.array([2.0 * b * s2, -a * s]), np.array([4.0 * b * c2, -a * c]))
 
 
+def waypoint_reference(points: np.ndarray, speed: float) -> SampledReference:
+    """Smooth reference through planar waypoints ``(N, 2)`` [m] (NED) at ``speed`` [m/s].
+
+    Each waypoint is reached at the time its path length (along straight segments) takes at
+    ``speed``; a cubic spline through them gives position, velocity and acceleration, and the
+    heading is the direction of the spline's velocity (unwrapped).
+    """
+    points = np.asarray(points, dtype=float)
+    if points.ndim != 2 or points.shape[1] != 2 or points.shape[0] < 2:
+        raise ValueError("waypoints must have shape (N >= 2, 2)")
+    if speed <= 0.0 or not np.isfinite(points).all():
+        raise ValueError("waypoint speed must be > 0 and waypoints finite")
+    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
+    if (seg <= 0.0).any():
+        raise ValueError("consecutive waypoints must differ")
+    stamps = np.concatenate([[0.0], np.cumsum(seg) / speed])
+    xy = CubicSpline(stamps, points, axis=0, bc_type="natural" if len(points) > 2 else
+                     "not-a-knot")
+    dense = np.linspace(0.0, stamps[-1], max(8, int(stamps[-1] / 0.05) + 1))
+    vel = xy(dense, 1)
+    psi = np.unwrap(np.arctan2(vel[:, 1], vel[:, 0]))
+    return SampledReference(dense, np.column_stack([xy(dense), psi]))
+
+
 def sample_poses(reference: Reference, t0: float, t1: float, period: float
                  ) -> tuple[np.ndarray, np.ndarray]:
     """Sample ``reference`` into stamps [s] and poses ``(N, 3)`` on ``[t0, t1]``.
@@ -190,16 +214,13 @@ class SampledReference(Reference):
         stamps: Strictly increasing times [s], at least 4.
         poses: ``(N, 3)`` poses ``[x, y, psi]`` (world NED); the heading may be wrapped, it
             is unwrapped here.
-        initial_rest: Use a clamped spline with zero velocity at the first stamp (references
-            that start from rest, like every shape here); otherwise not-a-knot ends.
 
     Raises:
         ValueError: On fewer than 4 poses, non-finite values, or stamps that are not strictly
             increasing.
     """
 
-    def __init__(self, stamps: np.ndarray, poses: np.ndarray, initial_rest: bool = False
-                 ) -> None:
+    def __init__(self, stamps: np.ndarray, poses: np.ndarray) -> None:
         stamps = np.asarray(stamps, dtype=float)
         poses = np.array(poses, dtype=float)
         if poses.ndim != 2 or poses.shape[1] != 3 or poses.shape[0] != stamps.shape[0]:
@@ -211,8 +232,7 @@ class SampledReference(Reference):
         if not (np.diff(stamps) > 0.0).all():
             raise ValueError("reference path stamps must be strictly increasing")
         poses[:, 2] = np.unwrap(poses[:, 2])
-        bc = ((1, np.zeros(3)), "not-a-knot") if initial_rest else "not-a-knot"
-        self._spline = CubicSpline(stamps, poses, axis=0, bc_type=bc)
+        self._spline = CubicSpline(stamps, poses, axis=0, bc_type="not-a-knot")
         self._d1 = self._spline.derivative(1)
         self._d2 = self._spline.derivative(2)
         self.start = float(stamps[0])

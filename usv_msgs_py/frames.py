@@ -1,0 +1,263 @@
+"""Frame conversions between Fossen's model frames and the ROS wire frames (pure numpy).
+
+The control core and the plant use Fossen's convention:
+
+* world **NED** pose ``eta = [x, y, psi]``: x north [m], y east [m], psi heading [rad]
+  measured clockwise from north;
+* body **FRD** velocity ``nu = [u, v, r]``: surge [m/s], sway [m/s] (positive to starboard),
+  yaw rate [rad/s] (positive clockwise seen from above);
+* body **FRD** wrench ``tau = [X, Y, N]``: surge force [N], sway force [N] (starboard),
+  yaw moment [N m] (clockwise).
+
+On the wire (REP-103 / REP-105) the world frame ``odom`` is **ENU** (x east, y north, yaw
+counter-clockwise from east) and the body frame ``base_link`` is **FLU** (forward, left, up).
+The maps are
+
+* pose NED -> ENU: ``(x, y, psi) -> (y, x, pi/2 - psi)`` (and the same map back);
+* body vector FRD <-> FLU: ``(a, b, c) -> (a, -b, -c)`` for velocities ``(u, v, r)`` and
+  wrenches ``(X, Y, N)`` alike;
+* world-frame *rate* (or difference / acceleration) NED <-> ENU:
+  ``(xd, yd, psid) -> (yd, xd, -psid)``. The pi/2 heading offset of the pose map cancels
+  in a derivative or a difference, which is why rates use a different map than poses.
+
+All angles returned are wrapped to ``(-pi, pi]`` with :func:`usv_sim.kinematics.wrap_angle`.
+Every function accepting a 3-vector also accepts an array of shape ``(N, 3)`` (any leading
+shape ``(..., 3)``) and converts each row. This module must not import ROS: it is used and
+tested where rclpy is unavailable.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from usv_sim.kinematics import wrap_angle
+
+__all__ = [
+    "QUATERNION_NORM_EPS",
+    "enu_pose_to_ned",
+    "enu_rate_to_ned",
+    "enu_yaw_to_ned_heading",
+    "flu_to_frd",
+    "frd_to_flu",
+    "ned_heading_to_enu_yaw",
+    "ned_pose_to_enu",
+    "ned_rate_to_enu",
+    "quaternion_to_yaw",
+    "yaw_to_quaternion",
+]
+
+#: Quaternions whose Euclidean norm is below this are refused as degenerate.
+QUATERNION_NORM_EPS = 1e-9
+
+_HALF_PI = 0.5 * math.pi
+
+
+def _as_vec3(value: Any, name: str) -> np.ndarray:
+    """Return ``value`` as a new float array of shape ``(..., 3)`` or raise ValueError."""
+    arr = np.array(value, dtype=float)
+    if arr.ndim == 0 or arr.shape[-1] != 3:
+        raise ValueError(f"{name} must have shape (3,) or (N, 3), got {arr.shape}")
+    return arr
+
+
+def ned_heading_to_enu_yaw(psi: float | np.ndarray) -> float | np.ndarray:
+    """Convert a NED heading to an ENU yaw.
+
+    Args:
+        psi: heading [rad], clockwise from north (scalar or array).
+
+    Returns:
+        Yaw [rad], counter-clockwise from east, ``pi/2 - psi`` wrapped to ``(-pi, pi]``.
+    """
+    return wrap_angle(_HALF_PI - np.asarray(psi, dtype=float))
+
+
+def enu_yaw_to_ned_heading(yaw: float | np.ndarray) -> float | np.ndarray:
+    """Convert an ENU yaw to a NED heading.
+
+    Args:
+        yaw: yaw [rad], counter-clockwise from east (scalar or array).
+
+    Returns:
+        Heading [rad], clockwise from north, ``pi/2 - yaw`` wrapped to ``(-pi, pi]``.
+    """
+    return wrap_angle(_HALF_PI - np.asarray(yaw, dtype=float))
+
+
+def ned_pose_to_enu(eta: Any) -> np.ndarray:
+    """Convert a world pose from NED to ENU.
+
+    Args:
+        eta: ``[x north m, y east m, psi rad cw from north]``, shape ``(3,)`` or ``(N, 3)``.
+
+    Returns:
+        ``[x east m, y north m, yaw rad ccw from east]`` with the same shape; yaw wrapped to
+        ``(-pi, pi]``.
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    eta = _as_vec3(eta, "eta")
+    out = np.empty_like(eta)
+    out[..., 0] = eta[..., 1]
+    out[..., 1] = eta[..., 0]
+    out[..., 2] = ned_heading_to_enu_yaw(eta[..., 2])
+    return out
+
+
+def enu_pose_to_ned(pose: Any) -> np.ndarray:
+    """Convert a world pose from ENU to NED.
+
+    Args:
+        pose: ``[x east m, y north m, yaw rad ccw from east]``, shape ``(3,)`` or ``(N, 3)``.
+
+    Returns:
+        ``eta = [x north m, y east m, psi rad cw from north]`` with the same shape; psi
+        wrapped to ``(-pi, pi]``.
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    pose = _as_vec3(pose, "pose")
+    out = np.empty_like(pose)
+    out[..., 0] = pose[..., 1]
+    out[..., 1] = pose[..., 0]
+    out[..., 2] = enu_yaw_to_ned_heading(pose[..., 2])
+    return out
+
+
+def frd_to_flu(v3: Any) -> np.ndarray:
+    """Convert a planar body vector from FRD to FLU: ``[a, b, c] -> [a, -b, -c]``.
+
+    Used for velocities ``nu = [u m/s, v m/s, r rad/s]`` -> ``[linear.x, linear.y,
+    angular.z]`` and for wrenches ``tau = [X N, Y N, N N m]`` -> ``[force.x, force.y,
+    torque.z]``.
+
+    Args:
+        v3: body vector in FRD, shape ``(3,)`` or ``(N, 3)``.
+
+    Returns:
+        The same vector in FLU, same shape (a new array).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    out = _as_vec3(v3, "v3")
+    out[..., 1:] *= -1.0
+    return out
+
+
+def flu_to_frd(v3: Any) -> np.ndarray:
+    """Convert a planar body vector from FLU to FRD: ``[a, b, c] -> [a, -b, -c]``.
+
+    The inverse of :func:`frd_to_flu` (the map is its own inverse).
+
+    Args:
+        v3: body vector in FLU, shape ``(3,)`` or ``(N, 3)``.
+
+    Returns:
+        The same vector in FRD, same shape (a new array).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    return frd_to_flu(v3)
+
+
+def ned_rate_to_enu(x_dot: Any) -> np.ndarray:
+    """Convert a world-frame rate from NED to ENU: ``[xd, yd, psid] -> [yd, xd, -psid]``.
+
+    Applies to anything that is a derivative of, or a difference between, world poses:
+    velocities ``eta_dot`` [m/s, m/s, rad/s], accelerations, tracking errors
+    ``eta - eta_d`` [m, m, rad]. Not for absolute poses (use :func:`ned_pose_to_enu`).
+
+    Args:
+        x_dot: ``[north, east, clockwise]`` components, shape ``(3,)`` or ``(N, 3)``.
+
+    Returns:
+        ``[east, north, counter-clockwise]`` components, same shape (a new array).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    x_dot = _as_vec3(x_dot, "x_dot")
+    out = np.empty_like(x_dot)
+    out[..., 0] = x_dot[..., 1]
+    out[..., 1] = x_dot[..., 0]
+    out[..., 2] = -x_dot[..., 2]
+    return out
+
+
+def enu_rate_to_ned(x_dot: Any) -> np.ndarray:
+    """Convert a world-frame rate from ENU to NED: ``[xd, yd, yawd] -> [yd, xd, -yawd]``.
+
+    The inverse of :func:`ned_rate_to_enu` (the map is its own inverse).
+
+    Args:
+        x_dot: ``[east, north, counter-clockwise]`` components, shape ``(3,)`` or ``(N, 3)``.
+
+    Returns:
+        ``[north, east, clockwise]`` components, same shape (a new array).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    return ned_rate_to_enu(x_dot)
+
+
+def yaw_to_quaternion(yaw: float) -> tuple[float, float, float, float]:
+    """Unit quaternion of a pure rotation about +z by ``yaw``.
+
+    Args:
+        yaw: rotation [rad] about the world z axis (counter-clockwise in ENU).
+
+    Returns:
+        ``(x, y, z, w) = (0, 0, sin(yaw/2), cos(yaw/2))``.
+
+    Raises:
+        ValueError: if ``yaw`` is not finite.
+    """
+    yaw = float(yaw)
+    if not math.isfinite(yaw):
+        raise ValueError(f"yaw must be finite, got {yaw}")
+    half = 0.5 * yaw
+    return (0.0, 0.0, math.sin(half), math.cos(half))
+
+
+def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
+    """Yaw [rad] of a quaternion ``(x, y, z, w)``, about +z, wrapped to ``(-pi, pi]``.
+
+    The quaternion is normalised first, so any non-zero scaling is accepted. For a quaternion
+    with roll or pitch the result is the heading of the body x axis projected on the world
+    xy plane, ``atan2(R[1, 0], R[0, 0])`` (equal to the ZYX Euler yaw); roll and pitch are
+    discarded.
+
+    Args:
+        x: quaternion x component.
+        y: quaternion y component.
+        z: quaternion z component.
+        w: quaternion w (scalar) component.
+
+    Returns:
+        Yaw [rad] in ``(-pi, pi]``.
+
+    Raises:
+        ValueError: if a component is not finite, the norm is below
+            :data:`QUATERNION_NORM_EPS`, or the body x axis is (numerically) vertical so
+            that no heading is defined.
+    """
+    q = (float(x), float(y), float(z), float(w))
+    if not all(math.isfinite(c) for c in q):
+        raise ValueError(f"quaternion has non-finite components: {q}")
+    norm = math.sqrt(sum(c * c for c in q))
+    if norm < QUATERNION_NORM_EPS:
+        raise ValueError(f"quaternion norm {norm:.3g} is below {QUATERNION_NORM_EPS:g}")
+    x, y, z, w = (c / norm for c in q)
+    r10 = 2.0 * (w * z + x * y)
+    r00 = 1.0 - 2.0 * (y * y + z * z)
+    if math.hypot(r00, r10) < 1e-9:
+        raise ValueError("quaternion points the body x axis vertically: heading undefined")
+    return float(wrap_angle(math.atan2(r10, r00)))

@@ -1,0 +1,81 @@
+"""Stateful vessel simulation: the plant, its disturbance and a zero-order-hold command.
+
+The offline runner and the ``usv_simulator`` node both advance this object, so a DDS run and
+an offline run of one scenario integrate the plant identically. Frames: world NED, body FRD.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from usv_sim.cybership2 import CyberShip2, CyberShip2Params
+from usv_sim.disturbance import PaperDisturbance
+
+__all__ = ["VesselSimulation"]
+
+
+class VesselSimulation:
+    """CyberShip II under the eq. 48 disturbance, integrated with fixed-step RK4.
+
+    Args:
+        params: Vessel parameters.
+        step_s: RK4 step [s].
+        disturbance_scale: Multiplier of eq. 48 (0 disables it).
+        eta0: Initial pose [x m, y m, psi rad] (NED).
+        nu0: Initial body velocity [u m/s, v m/s, r rad/s] (FRD).
+    """
+
+    def __init__(self, params: CyberShip2Params | None = None, step_s: float = 1e-3,
+                 disturbance_scale: float = 1.0, eta0=(0.0, 0.0, 0.0),
+                 nu0=(0.0, 0.0, 0.0)) -> None:
+        if not (math.isfinite(step_s) and step_s > 0.0):
+            raise ValueError(f"step_s must be > 0, got {step_s}")
+        self.plant = CyberShip2(params)
+        self.disturbance = PaperDisturbance(scale=disturbance_scale)
+        self.step_s = step_s
+        self._eta0 = np.array(eta0, dtype=float)
+        self._nu0 = np.array(nu0, dtype=float)
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to the initial state at ``t = 0`` with zero command."""
+        self.t = 0.0
+        self._steps = 0
+        self.eta = self._eta0.copy()
+        self.nu = self._nu0.copy()
+        self.tau = np.zeros(3)
+
+    def set_command(self, tau: np.ndarray) -> None:
+        """Hold ``tau`` [N, N, N m] (body) from now on; non-finite commands are refused."""
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (3,) or not np.isfinite(tau).all():
+            raise ValueError(f"command must be 3 finite numbers, got {tau!r}")
+        self.tau = tau.copy()
+
+    def advance(self, duration_s: float) -> None:
+        """Integrate ``duration_s`` (a multiple of the step) under the held command."""
+        n = round(duration_s / self.step_s)
+        if n < 0 or not math.isclose(n * self.step_s, duration_s, rel_tol=1e-9,
+                                     abs_tol=1e-12):
+            raise ValueError(f"{duration_s} s is not a multiple of the step {self.step_s} s")
+        eta, nu, tau, h = self.eta, self.nu, self.tau, self.step_s
+        for _ in range(n):
+            eta, nu = self.plant.rk4_step(eta, nu, tau, h, self._steps * h, self.disturbance)
+            self._steps += 1
+        self.eta, self.nu = eta, nu
+        self.t = self._steps * h  # integer step count: no drift of the clock
+
+    def current_disturbance(self) -> np.ndarray:
+        """Body disturbance ``delta(t)`` [N, N, N m] now."""
+        return self.disturbance(self.t)
+
+    def lumped_uncertainty(self) -> np.ndarray:
+        """True ``f_u`` [m/s^2, m/s^2, rad/s^2] (world NED) at the current state."""
+        return self.plant.lumped_uncertainty(self.eta, self.nu, self.current_disturbance())
+
+    @property
+    def healthy(self) -> bool:
+        """False once the state is non-finite or implausibly fast (diverged)."""
+        return bool(np.isfinite(self.nu).all() and np.abs(self.nu).max() < 50.0)
