@@ -48,6 +48,10 @@ setup(
     entry_points={
         "console_scripts": [
             "usv = usv_control.cli:main",
+            "usv_simulator = usv_control.nodes.simulator:main",
+            "usv_controller = usv_control.nodes.controller:main",
+            "usv_trajectory = usv_control.nodes.trajectory:main",
+            "usv_recorder = usv_control.nodes.recorder:main",
         ],
     },
 )

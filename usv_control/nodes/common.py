@@ -1,0 +1,156 @@
+"""Helpers shared by the nodes: parameter declaration from :class:`ParamSpec` and ``main``.
+
+Parameters are declared from the same :class:`usv_control.params.ParamSpec` list the offline
+loader validates with, so a value refused offline is refused by the node too, at start-up
+(one clear line, exit code 2) and at run time through the parameter service.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from usv_control.params import ParamError, ParamSpec
+
+__all__ = ["ParameterSet", "run_node"]
+
+_TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
+          bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
+          tuple: ParameterType.PARAMETER_DOUBLE_ARRAY}
+
+
+def _descriptor(spec: ParamSpec, read_only: bool) -> ParameterDescriptor:
+    desc = ParameterDescriptor(name=spec.name, type=_TYPES[spec.kind],
+                               description=spec.description, read_only=read_only,
+                               additional_constraints=f"valid: {spec.range_text()}")
+    if spec.kind in (float, int) and (spec.low is not None or spec.high is not None):
+        lo = -sys.float_info.max if spec.low is None else spec.low
+        hi = sys.float_info.max if spec.high is None else spec.high
+        if spec.kind is int:
+            desc.integer_range = [IntegerRange(from_value=int(max(lo, -2**62)),
+                                               to_value=int(min(hi, 2**62)), step=1)]
+        else:
+            desc.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                            to_value=float(hi), step=0.0)]
+    return desc
+
+
+class ParameterSet:
+    """Declares a node's parameters from specs and keeps them validated.
+
+    Args:
+        node: The node.
+        specs: Declarations.
+        dynamic: Names that may change at run time (the rest are read-only); ``None``
+            means all are read-only.
+        on_change: Called with ``{name: value}`` after an accepted run-time change; it may
+            raise :class:`ParamError` to refuse the change (e.g. a cross-field check).
+    """
+
+    def __init__(self, node: Node, specs: Iterable[ParamSpec],
+                 dynamic: Iterable[str] | None = None,
+                 on_change: Callable[[dict[str, Any]], None] | None = None) -> None:
+        self._node = node
+        self._specs = {s.name: s for s in specs}
+        dynamic = set(dynamic or ())
+        self._on_change = on_change
+        self.values: dict[str, Any] = {}
+        where = f"{node.get_name()}: "
+        for name, spec in self._specs.items():
+            default = list(spec.default) if spec.kind is tuple else spec.default
+            if default == []:  # an empty list has no type of its own
+                default = rclpy.parameter.Parameter.Type.DOUBLE_ARRAY
+            try:
+                param = node.declare_parameter(name, default,
+                                               _descriptor(spec, name not in dynamic))
+            except Exception as exc:  # rclpy raises several types for bad overrides
+                raise ParamError(f"{where}{name}: {_short(exc)}; expected "
+                                 f"{spec.range_text()}") from None
+            value = _plain(param.value)
+            self.values[name] = spec.validate(() if value is None else value, where)
+        node.add_on_set_parameters_callback(self._validate)
+
+    def _validate(self, params: Sequence[rclpy.parameter.Parameter]) -> SetParametersResult:
+        changes = {}
+        for p in params:
+            spec = self._specs.get(p.name)
+            if spec is None:
+                continue
+            try:
+                changes[p.name] = spec.validate(_plain(p.value))
+            except ParamError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        if changes and self._on_change is not None:
+            try:
+                self._on_change({**self.values, **changes})
+            except (ParamError, ValueError) as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        self.values.update(changes)
+        return SetParametersResult(successful=True)
+
+
+def _plain(value: Any) -> Any:
+    if hasattr(value, "tolist"):
+        value = value.tolist()
+    if isinstance(value, list):
+        return tuple(value)
+    return value
+
+
+def _short(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return text[-1] if text else type(exc).__name__
+
+
+def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None,
+             executor_factory: Callable[[], Any] | None = None) -> int:
+    """Standard node ``main``: init, spin, clean shutdown; one-line errors, exit codes.
+
+    Returns 0 on a clean stop (SIGINT/SIGTERM), 2 on a configuration error.
+    """
+    args = list(sys.argv if argv is None else argv)
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # e.g. RCLError for a malformed --params-file
+        print(f"error: cannot start ROS: {_short(exc)} (check --params-file paths and YAML)",
+              file=sys.stderr)
+        return 2
+    node = None
+    code = 0
+    try:
+        node = factory()
+        executor = (executor_factory or _default_executor)()
+        executor.add_node(node)
+        executor.spin()
+    except ParamError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except SystemExit as exc:  # a node ends its own run (e.g. the simulator's stop time)
+        code = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+def _default_executor():
+    """The single-threaded executor: every callback of a node runs in order, one at a time."""
+    return rclpy.executors.SingleThreadedExecutor()

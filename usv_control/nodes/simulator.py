@@ -1,0 +1,212 @@
+"""``usv_simulator``: CyberShip II with the eq. 48 disturbance behind standard messages.
+
+Publishes ``odom`` (``nav_msgs/Odometry``: pose in ``odom`` ENU, twist in ``base_link`` FLU),
+the ground truth ``ground_truth/lumped_uncertainty`` (``geometry_msgs/Vector3Stamped``, world
+ENU, z = yaw acceleration counter-clockwise), ``ground_truth/disturbance`` and
+``ground_truth/applied_wrench`` (``geometry_msgs/WrenchStamped``, body FLU), and ``/clock``
+when it owns time. Subscribes ``cmd_wrench`` (``geometry_msgs/Wrench``, body FLU).
+
+Modes:
+
+* ``realtime``: a wall timer at ``odom_rate_hz`` integrates the elapsed period under the
+  latest command and publishes.
+* ``lockstep``: after publishing the state at ``t_k`` it waits for one command, then
+  integrates one period ``1/odom_rate_hz`` and publishes ``t_{k+1}``: deterministic and as
+  fast as the loop allows. Until the first command arrives it re-publishes ``t_0``.
+
+Watchdog: when no command arrived for ``watchdog_s`` of wall time the thrust is zeroed (and in
+lockstep time advances at wall-clock pace with zero thrust until commands resume).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock as ClockMsg
+
+from usv_control.nodes.common import ParameterSet, run_node
+from usv_control.params import ParamError
+from usv_control.scenario import (
+    SimMode,
+    SimulatorConfig,
+    SimulatorNodeConfig,
+    simulator_param_specs,
+    split_build,
+)
+from usv_msgs_py.messages import (
+    InvalidMessage,
+    odometry_from_state,
+    seconds_to_time,
+    tau_from_wrench,
+    vector3_stamped_from_array,
+    wrench_stamped_from_tau,
+)
+from usv_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, ODOMETRY_QOS
+from usv_sim.cybership2 import parameter_set
+from usv_sim.simulation import VesselSimulation
+
+__all__ = ["SimulatorNode", "main"]
+
+
+class SimulatorNode(Node):
+    """The simulated vessel (a real vessel driver replaces this node)."""
+
+    def __init__(self) -> None:
+        super().__init__("usv_simulator")
+        self._params = ParameterSet(self, simulator_param_specs())
+        plant, node = split_build(self._params.values, (SimulatorConfig, SimulatorNodeConfig),
+                                  tuple(simulator_param_specs()[:1]), "usv_simulator.")
+        self.config: SimulatorNodeConfig = node
+        self.sim = VesselSimulation(parameter_set(plant.parameter_set), plant.step_s,
+                                    plant.disturbance_scale, plant.initial_pose_ned,
+                                    plant.initial_velocity)
+        self.period = 1.0 / node.odom_rate_hz
+        steps = round(self.period / plant.step_s)
+        if steps < 1 or abs(steps * plant.step_s - self.period) > 1e-9 * self.period:
+            raise ParamError(f"usv_simulator: 1/odom_rate_hz = {self.period} s must be a "
+                             f"multiple of step_s = {plant.step_s} s")
+        self.lockstep = node.mode is SimMode.LOCKSTEP
+        self.owns_clock = node.publish_clock or self.lockstep
+        self._wall = Clock(clock_type=ClockType.STEADY_TIME)
+        self._odom_pub = self.create_publisher(Odometry, "odom", ODOMETRY_QOS)
+        self._fu_pub = self.create_publisher(Vector3Stamped, "ground_truth/lumped_uncertainty",
+                                             ODOMETRY_QOS)
+        self._delta_pub = self.create_publisher(WrenchStamped, "ground_truth/disturbance",
+                                                ODOMETRY_QOS)
+        self._applied_pub = self.create_publisher(WrenchStamped, "ground_truth/applied_wrench",
+                                                  ODOMETRY_QOS)
+        self._clock_pub = (self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+                           if self.owns_clock else None)
+        self.create_subscription(Wrench, "cmd_wrench", self._on_command, COMMAND_QOS)
+        self._last_command_wall = None  # wall time [s] of the last valid command
+        self._awaiting = False          # lockstep: a state is out, its command not yet in
+        self._published_wall = 0.0
+        self.commands = 0
+        self.rejected = 0
+        self.watchdog_trips = 0
+        self.done = False
+        self._start_time = self._ros_now() if not self.owns_clock else 0.0
+        if self.lockstep:
+            self.create_timer(0.01, self._lockstep_tick, clock=self._wall)
+        else:
+            self.create_timer(self.period, self._realtime_tick, clock=self._wall)
+        self.get_logger().info(
+            f"{node.mode.value} simulation of CyberShip II ({plant.parameter_set}), "
+            f"odometry at {node.odom_rate_hz:g} Hz, step {plant.step_s:g} s, watchdog "
+            f"{node.watchdog_s:g} s{', publishing /clock' if self.owns_clock else ''}")
+        self._publish_state()
+
+    # ----------------------------------------------------------------- time and state
+
+    def _wall_now(self) -> float:
+        return time.monotonic()
+
+    def _ros_now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def stamp(self) -> float:
+        """Stamp [s] of the current simulated state."""
+        return self.sim.t + self._start_time
+
+    def _publish_state(self) -> None:
+        t = self.stamp()
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ClockMsg(clock=seconds_to_time(t)))
+        sim, cfg = self.sim, self.config
+        self._odom_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
+                                                   cfg.body_frame))
+        self._fu_pub.publish(vector3_stamped_from_array(sim.lumped_uncertainty(), t, "world",
+                                                        cfg.world_frame))
+        self._delta_pub.publish(wrench_stamped_from_tau(sim.current_disturbance(), t,
+                                                        cfg.body_frame))
+        self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame))
+        self._published_wall = self._wall_now()
+        self._awaiting = True
+
+    def _step(self, periods: int = 1) -> None:
+        stop = self.config.stop_after_s
+        if stop > 0.0:
+            periods = max(1, min(periods, round((stop - self.sim.t) / self.period)))
+        self.sim.advance(periods * self.period)
+        if not self.sim.healthy:
+            self.get_logger().fatal(f"simulation diverged at t = {self.sim.t:.3f} s")
+            self._finish(code=1)
+            return
+        if stop > 0.0 and self.sim.t >= stop - 1e-9:
+            self._publish_state()
+            self._finish()
+            return
+        self._publish_state()
+
+    def _finish(self, code: int = 0) -> None:
+        self.done = True
+        self.exit_code = code
+        self.get_logger().info(
+            f"simulation ended at t = {self.sim.t:.3f} s: {self.commands} commands, "
+            f"{self.rejected} rejected, {self.watchdog_trips} watchdog trips")
+        raise SystemExit(code)
+
+    # ------------------------------------------------------------------- callbacks
+
+    def _on_command(self, msg: Wrench) -> None:
+        if self.done:
+            return
+        try:
+            tau = tau_from_wrench(msg)
+        except InvalidMessage as exc:
+            self.rejected += 1
+            self.get_logger().warn(f"ignoring command: {exc}", throttle_duration_sec=1.0)
+            return
+        self.commands += 1
+        self._last_command_wall = self._wall_now()
+        self.sim.set_command(tau)
+        if self.lockstep and self._awaiting:
+            self._awaiting = False
+            self._step()
+
+    def _watchdog_expired(self, now: float) -> bool:
+        last = self._last_command_wall
+        return last is None or now - last > self.config.watchdog_s
+
+    def _zero_thrust(self) -> None:
+        if np.any(self.sim.tau != 0.0):
+            self.watchdog_trips += 1
+            self.get_logger().warn(f"no command for {self.config.watchdog_s:g} s: zero "
+                                   "thrust", throttle_duration_sec=1.0)
+            self.sim.set_command(np.zeros(3))
+
+    def _realtime_tick(self) -> None:
+        if self.done:
+            return
+        if self._watchdog_expired(self._wall_now()):
+            self._zero_thrust()
+        self._step()
+
+    def _lockstep_tick(self) -> None:
+        if self.done or not self._awaiting:
+            return
+        now = self._wall_now()
+        if self._last_command_wall is None:
+            if now - self._published_wall > 0.1:  # waiting for the controller to start
+                self._publish_state()
+            return
+        behind = int((now - self._published_wall) / self.period)
+        if self._watchdog_expired(now) and behind >= 1:
+            self._zero_thrust()  # free-run at wall pace with zero thrust
+            self._awaiting = False
+            self._step(periods=behind)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``usv_simulator`` (``ros2 run usv_control usv_simulator``)."""
+    return run_node(SimulatorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
