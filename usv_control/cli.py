@@ -36,6 +36,30 @@ def _experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _demo(args: argparse.Namespace) -> int:
+    from usv_control.demo import DemoSettings, run_demo
+
+    settings = DemoSettings(domain=args.domain,
+                            ground_truth_decimation=args.ground_truth_decimation,
+                            diagnostics_decimation=args.diagnostics_decimation,
+                            parallel=args.parallel)
+    result = run_demo(args.scenario, args.out, args.controllers, args.duration, settings,
+                      plots=not args.no_plots)
+    print(_summary_table(result))
+    return 0
+
+
+def _bringup(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from usv_control.bringup import run_bringup
+
+    return run_bringup(Path(args.scenario), domain=args.domain, namespace=args.namespace,
+                       record=Path(args.record) if args.record else None, mode=args.mode,
+                       duration_s=args.duration, localhost=not args.subnet,
+                       log_dir=Path(args.log_dir), echo=None if args.quiet else print)
+
+
 def _summary_table(result: dict) -> str:
     rows = ["run                 settling[s]  rmse_pos[m]  rmse_psi[rad]  TV(tau) X/Y/N"]
     for name, m in result.items():
@@ -61,6 +85,41 @@ def build_parser() -> argparse.ArgumentParser:
     exp.add_argument("--duration", type=float, default=None, help="override duration [s]")
     exp.add_argument("--no-plots", action="store_true", help="metrics and report only")
     exp.set_defaults(func=_experiment)
+
+    demo = sub.add_parser("demo", help="the paper scenario in lockstep over DDS, recorded to "
+                          "MCAP bags, with metrics, figures and report computed from the bags")
+    demo.add_argument("scenario", nargs="?", default="config/scenarios/paper.yaml",
+                      help="scenario YAML (default config/scenarios/paper.yaml)")
+    demo.add_argument("--out", default="runs/demo", help="output folder (default runs/demo)")
+    demo.add_argument("--controllers", nargs="+", default=None,
+                      help="override the scenario's controller list")
+    demo.add_argument("--duration", type=float, default=None, help="override duration [s]")
+    demo.add_argument("--domain", type=int, default=60,
+                      help="ROS_DOMAIN_ID of the first run; run i uses domain + i")
+    demo.add_argument("--ground-truth-decimation", type=int, default=10,
+                      help="publish the simulator's ground truth every n-th step")
+    demo.add_argument("--diagnostics-decimation", type=int, default=10,
+                      help="publish the controller's diagnostic vectors every n-th step")
+    demo.add_argument("--parallel", type=int, default=2, help="runs at a time (default 2)")
+    demo.add_argument("--no-plots", action="store_true", help="metrics and report only")
+    demo.set_defaults(func=_demo)
+
+    up = sub.add_parser("bringup", help="start simulator, controller and trajectory nodes as "
+                        "separate processes from one scenario file")
+    up.add_argument("scenario", help="scenario / parameter YAML")
+    up.add_argument("--domain", type=int, default=None,
+                    help="ROS_DOMAIN_ID (default $ROS_DOMAIN_ID or 42)")
+    up.add_argument("--namespace", default=None, help="namespace of every node, e.g. /usv1")
+    up.add_argument("--record", default=None, help="record every topic into this bag folder")
+    up.add_argument("--mode", choices=("realtime", "lockstep"), default=None,
+                    help="simulator mode (default: the scenario's)")
+    up.add_argument("--duration", type=float, default=None,
+                    help="stop after this much simulated time [s]")
+    up.add_argument("--subnet", action="store_true",
+                    help="discover peers on the subnet (default: localhost only)")
+    up.add_argument("--log-dir", default="runs/bringup_logs", help="node logs")
+    up.add_argument("--quiet", action="store_true", help="node output to the log files only")
+    up.set_defaults(func=_bringup)
     return parser
 
 
@@ -69,9 +128,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
-    except ParamError as exc:
+    except (ParamError, FileNotFoundError, ValueError) as exc:
         print(f"usv: error: {exc}", file=sys.stderr)
         return 2
+    except (RuntimeError, TimeoutError) as exc:  # a node died, a run timed out
+        print(f"usv: error: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print("usv: interrupted", file=sys.stderr)
         return 130

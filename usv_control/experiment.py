@@ -30,7 +30,8 @@ from usv_control.trajectories import Reference, SampledReference, sample_poses
 from usv_sim.cybership2 import parameter_set
 from usv_sim.simulation import VesselSimulation
 
-__all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate"]
+__all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate", "summarise",
+           "write_outputs"]
 
 Progress = Callable[[str], None]
 
@@ -135,11 +136,6 @@ def run_experiment(scenario: Scenario, out_dir: str | Path,
     Returns:
         The content of ``metrics.json``.
     """
-    from usv_control.plots import plot_runs
-    from usv_control.report import write_report
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     exp = scenario.experiment
     period = 1.0 / scenario.controller_node.rate_hz
     reference = reference_for(scenario)
@@ -149,6 +145,23 @@ def run_experiment(scenario: Scenario, out_dir: str | Path,
         if progress is not None:
             progress(f"run {i}/{len(runs)}: {run.name} ({run.description})")
         logs.append(simulate(run, reference, exp.duration_s, period, progress))
+    return write_outputs(scenario, logs, out_dir, progress, plots)
+
+
+def write_outputs(scenario: Scenario, logs: list[RunLog], out_dir: str | Path,
+                  progress: Progress | None = _stderr, plots: bool = True) -> dict:
+    """Write ``metrics.json``, the figures and ``report.md`` of a set of runs.
+
+    Shared by the offline experiment and the DDS demo (logs read back from bags).
+
+    Returns:
+        The content of ``metrics.json``.
+    """
+    from usv_control.plots import plot_runs
+    from usv_control.report import write_report
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
     result = summarise(scenario, logs)
     (out / "metrics.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
     main = [log for log in logs if log.name in scenario.controllers] or logs

@@ -163,6 +163,12 @@ class ControllerNodeConfig:
     world_frame: str = param("odom", "expected header.frame_id of odometry and path (ENU)")
     body_frame: str = param("base_link", "expected child_frame_id of odometry (FLU)")
     diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
+    diagnostics_decimation: int = param(1, "publish controller/* vectors every n-th step",
+                                        1, 10000)
+    min_command_subscribers: int = param(0, "send the first command only when cmd_wrench has "
+                                         "this many subscribers (vessel, recorder)", 0, 100)
+    min_diagnostics_subscribers: int = param(0, "and when every controller/* topic has this "
+                                             "many", 0, 100)
 
 
 class SimMode(enum.Enum):
@@ -187,6 +193,15 @@ class SimulatorNodeConfig:
                                 "0 = run until stopped", 0.0, 1e7)
     world_frame: str = param("odom", "header.frame_id of the odometry (ENU)")
     body_frame: str = param("base_link", "child_frame_id of the odometry (FLU)")
+    ground_truth_decimation: int = param(1, "publish ground_truth/* with every n-th state",
+                                         1, 10000)
+    min_odom_subscribers: int = param(0, "lockstep: publish the first state only when odom "
+                                      "has this many subscribers (controller, recorder)",
+                                      0, 100)
+    min_ground_truth_subscribers: int = param(0, "lockstep: and when every ground_truth/* "
+                                              "topic has this many", 0, 100)
+    progress_period_s: float = param(10.0, "log progress every this many simulated seconds "
+                                     "(0 = never)", 0.0, 1e6)
 
 
 @dataclass(frozen=True)

@@ -19,12 +19,13 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from usv_control.params import ParamError, ParamSpec
 
-__all__ = ["ParameterSet", "run_node"]
+__all__ = ["ParameterSet", "analysis_publisher", "listened", "run_node"]
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
@@ -154,3 +155,20 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None,
 def _default_executor():
     """The single-threaded executor: every callback of a node runs in order, one at a time."""
     return rclpy.executors.SingleThreadedExecutor()
+
+
+def listened(publisher: Any) -> bool:
+    """True when the publisher has at least one subscriber (skip building unread messages)."""
+    return publisher.get_subscription_count() > 0
+
+
+def analysis_publisher(node: Node, msg_type: Any, topic: str, qos: Any) -> Any:
+    """A publisher for analysis-only topics (ground truth, diagnostics vectors).
+
+    It has no QoS event handlers: rclpy otherwise adds two waitables per publisher to every
+    executor spin, which costs more than the control step at 1 kHz. The interface topics
+    (odom, cmd_wrench, reference_path) keep theirs, so QoS mismatches there are reported.
+    """
+    return node.create_publisher(msg_type, topic, qos,
+                                 event_callbacks=PublisherEventCallbacks(
+                                     use_default_callbacks=False))

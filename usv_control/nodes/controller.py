@@ -2,8 +2,10 @@
 
 Subscribes ``odom`` (``nav_msgs/Odometry``) and ``reference_path`` (``nav_msgs/Path``, each pose
 stamped with the time it is desired); publishes ``cmd_wrench`` (``geometry_msgs/Wrench``, body
-FLU), the diagnostics vectors ``controller/tracking_error``, ``controller/sliding_surface``
-and ``controller/uncertainty_estimate`` (``geometry_msgs/Vector3Stamped``, world ENU with z the
+FLU), the same command stamped with the state time it was computed for on
+``controller/command`` (``geometry_msgs/WrenchStamped``, for analysis), the diagnostics
+vectors ``controller/tracking_error``, ``controller/sliding_surface`` and
+``controller/uncertainty_estimate`` (``geometry_msgs/Vector3Stamped``, world ENU with z the
 heading component counter-clockwise) and a status on ``/diagnostics``.
 
 All maths is the core controller object; this node converts messages, holds parameters and
@@ -19,12 +21,12 @@ import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Vector3Stamped, Wrench
+from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 
 from usv_control.controllers import controller_config, make_controller
-from usv_control.nodes.common import ParameterSet, run_node
+from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import build, specs_of
 from usv_control.scenario import ControllerNodeConfig, Trigger, controller_node_param_specs
 from usv_control.trajectories import SampledReference
@@ -35,6 +37,7 @@ from usv_msgs_py.messages import (
     state_from_odometry,
     vector3_stamped_from_array,
     wrench_from_tau,
+    wrench_stamped_from_tau,
 )
 from usv_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS, PATH_QOS
 
@@ -59,13 +62,15 @@ class ControllerNode(Node):
         self.period = 1.0 / self.config.rate_hz
         self._law = self._make_law(values)
         self._cmd_pub = self.create_publisher(Wrench, "cmd_wrench", COMMAND_QOS)
-        self._err_pub = self.create_publisher(Vector3Stamped, "controller/tracking_error",
+        self._stamped_pub = analysis_publisher(self, WrenchStamped, "controller/command",
+                                                  ODOMETRY_QOS)
+        self._err_pub = analysis_publisher(self, Vector3Stamped, "controller/tracking_error",
                                               ODOMETRY_QOS)
-        self._surf_pub = self.create_publisher(Vector3Stamped, "controller/sliding_surface",
+        self._surf_pub = analysis_publisher(self, Vector3Stamped, "controller/sliding_surface",
                                                ODOMETRY_QOS)
-        self._est_pub = self.create_publisher(Vector3Stamped, "controller/uncertainty_estimate",
+        self._est_pub = analysis_publisher(self, Vector3Stamped, "controller/uncertainty_estimate",
                                               ODOMETRY_QOS)
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self._diag_pub = analysis_publisher(self, DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self.create_subscription(Odometry, "odom", self._on_odometry, ODOMETRY_QOS)
         self.create_subscription(Path, "reference_path", self._on_path, PATH_QOS)
         self._state = None          # (eta, nu, stamp_s) of the last valid odometry
@@ -77,6 +82,7 @@ class ControllerNode(Node):
                          "overruns": 0, "resets": 0, "non_finite_commands": 0}
         self._status = ("starting", DiagnosticStatus.WARN)
         self._step_cost = 0.0
+        self._ready = False  # subscriber start gate passed
         if self.config.trigger is Trigger.TIMER:
             self.create_timer(self.period, self._on_timer)
         self.create_timer(self.config.diagnostics_period_s, self._publish_diagnostics)
@@ -157,8 +163,21 @@ class ControllerNode(Node):
                     f"{self._reference.end:.2f}] s, not t = {t:.2f} s")
         return None
 
+    def _subscribers_ready(self) -> bool:
+        """Start gate: enough subscribers on cmd_wrench and on the diagnostics vectors."""
+        cfg = self.config
+        if self._cmd_pub.get_subscription_count() < cfg.min_command_subscribers:
+            return False
+        return all(p.get_subscription_count() >= cfg.min_diagnostics_subscribers
+                   for p in (self._err_pub, self._surf_pub, self._est_pub))
+
     def _control(self, stamp_hint: float | None = None) -> None:
         t = stamp_hint if stamp_hint is not None else self._now()
+        if not self._ready:
+            if not self._subscribers_ready():
+                self._status = ("waiting for subscribers", DiagnosticStatus.WARN)
+                return
+            self._ready = True
         problem = self._valid_inputs(t)
         if problem is not None:
             self._status = (problem, DiagnosticStatus.WARN)
@@ -181,13 +200,19 @@ class ControllerNode(Node):
         else:
             self._status = ("tracking", DiagnosticStatus.OK)
         self.counters["steps"] += 1
-        self._cmd_pub.publish(wrench_from_tau(tau))
+        self._cmd_pub.publish(wrench_from_tau(tau))  # first: the vessel waits for it
+        if listened(self._stamped_pub):
+            self._stamped_pub.publish(wrench_stamped_from_tau(tau, t, self.config.body_frame))
+        if (self.counters["steps"] - 1) % self.config.diagnostics_decimation:
+            return
         st = self._law.state
         frame = self.config.world_frame
-        self._err_pub.publish(vector3_stamped_from_array(st.error, t, "world", frame))
-        self._surf_pub.publish(vector3_stamped_from_array(
-            np.nan_to_num(st.surface), t, "world", frame))
-        if np.isfinite(st.f_hat).all():
+        if listened(self._err_pub):
+            self._err_pub.publish(vector3_stamped_from_array(st.error, t, "world", frame))
+        if listened(self._surf_pub):
+            self._surf_pub.publish(vector3_stamped_from_array(
+                np.nan_to_num(st.surface), t, "world", frame))
+        if listened(self._est_pub) and np.isfinite(st.f_hat).all():
             self._est_pub.publish(vector3_stamped_from_array(st.f_hat, t, "world", frame))
 
     # ------------------------------------------------------------------- diagnostics

@@ -30,7 +30,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from usv_control.nodes.common import ParameterSet, run_node
+from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import ParamError
 from usv_control.scenario import (
     SimMode,
@@ -75,18 +75,21 @@ class SimulatorNode(Node):
         self.owns_clock = node.publish_clock or self.lockstep
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._odom_pub = self.create_publisher(Odometry, "odom", ODOMETRY_QOS)
-        self._fu_pub = self.create_publisher(Vector3Stamped, "ground_truth/lumped_uncertainty",
+        self._fu_pub = analysis_publisher(self, Vector3Stamped, "ground_truth/lumped_uncertainty",
                                              ODOMETRY_QOS)
-        self._delta_pub = self.create_publisher(WrenchStamped, "ground_truth/disturbance",
+        self._delta_pub = analysis_publisher(self, WrenchStamped, "ground_truth/disturbance",
                                                 ODOMETRY_QOS)
-        self._applied_pub = self.create_publisher(WrenchStamped, "ground_truth/applied_wrench",
+        self._applied_pub = analysis_publisher(self, WrenchStamped, "ground_truth/applied_wrench",
                                                   ODOMETRY_QOS)
-        self._clock_pub = (self.create_publisher(ClockMsg, "/clock", CLOCK_QOS)
+        self._clock_pub = (analysis_publisher(self, ClockMsg, "/clock", CLOCK_QOS)
                            if self.owns_clock else None)
         self.create_subscription(Wrench, "cmd_wrench", self._on_command, COMMAND_QOS)
         self._last_command_wall = None  # wall time [s] of the last valid command
         self._awaiting = False          # lockstep: a state is out, its command not yet in
         self._published_wall = 0.0
+        self._ready = not self.lockstep  # lockstep: subscriber gates not yet checked
+        self._next_progress = node.progress_period_s
+        self._wall_start = time.monotonic()
         self.commands = 0
         self.rejected = 0
         self.watchdog_trips = 0
@@ -100,7 +103,8 @@ class SimulatorNode(Node):
             f"{node.mode.value} simulation of CyberShip II ({plant.parameter_set}), "
             f"odometry at {node.odom_rate_hz:g} Hz, step {plant.step_s:g} s, watchdog "
             f"{node.watchdog_s:g} s{', publishing /clock' if self.owns_clock else ''}")
-        self._publish_state()
+        if self._ready:
+            self._publish_state()
 
     # ----------------------------------------------------------------- time and state
 
@@ -115,19 +119,42 @@ class SimulatorNode(Node):
         return self.sim.t + self._start_time
 
     def _publish_state(self) -> None:
+        """Publish the current state, odometry first (the controller waits for it).
+
+        Then /clock and the ground truth, skipping topics nobody subscribes to.
+        """
         t = self.stamp()
-        if self._clock_pub is not None:
-            self._clock_pub.publish(ClockMsg(clock=seconds_to_time(t)))
         sim, cfg = self.sim, self.config
         self._odom_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
                                                    cfg.body_frame))
-        self._fu_pub.publish(vector3_stamped_from_array(sim.lumped_uncertainty(), t, "world",
-                                                        cfg.world_frame))
-        self._delta_pub.publish(wrench_stamped_from_tau(sim.current_disturbance(), t,
-                                                        cfg.body_frame))
-        self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame))
+        if self._clock_pub is not None:
+            self._clock_pub.publish(ClockMsg(clock=seconds_to_time(t)))
+        if round(sim.t / self.period) % cfg.ground_truth_decimation == 0:
+            if listened(self._fu_pub):
+                self._fu_pub.publish(vector3_stamped_from_array(sim.lumped_uncertainty(), t,
+                                                                "world", cfg.world_frame))
+            if listened(self._delta_pub):
+                self._delta_pub.publish(wrench_stamped_from_tau(sim.current_disturbance(), t,
+                                                                cfg.body_frame))
+            if listened(self._applied_pub):
+                self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame))
         self._published_wall = self._wall_now()
         self._awaiting = True
+        if cfg.progress_period_s > 0.0 and sim.t >= self._next_progress - 1e-9:
+            self._next_progress += cfg.progress_period_s
+            wall = max(self._wall_now() - self._wall_start, 1e-9)
+            stop = cfg.stop_after_s
+            self.get_logger().info(f"t = {sim.t:7.2f} s" + (f" of {stop:g} s" if stop else "")
+                                   + f" ({sim.t / wall:4.2f}x real time, {self.commands} "
+                                   "commands)")
+
+    def _subscribers_ready(self) -> bool:
+        """Lockstep start gate: enough subscribers on odom and on the ground truth."""
+        cfg = self.config
+        if self._odom_pub.get_subscription_count() < cfg.min_odom_subscribers:
+            return False
+        return all(p.get_subscription_count() >= cfg.min_ground_truth_subscribers
+                   for p in (self._fu_pub, self._delta_pub, self._applied_pub))
 
     def _step(self, periods: int = 1) -> None:
         stop = self.config.stop_after_s
@@ -147,9 +174,12 @@ class SimulatorNode(Node):
     def _finish(self, code: int = 0) -> None:
         self.done = True
         self.exit_code = code
+        wall = max(self._wall_now() - self._wall_start, 1e-9)
         self.get_logger().info(
             f"simulation ended at t = {self.sim.t:.3f} s: {self.commands} commands, "
-            f"{self.rejected} rejected, {self.watchdog_trips} watchdog trips")
+            f"{self.rejected} rejected, {self.watchdog_trips} watchdog trips; "
+            f"{wall:.3f} s wall time since the first state, "
+            f"{round(self.sim.t / self.period) / wall:.1f} steps/s")
         raise SystemExit(code)
 
     # ------------------------------------------------------------------- callbacks
@@ -189,7 +219,15 @@ class SimulatorNode(Node):
         self._step()
 
     def _lockstep_tick(self) -> None:
-        if self.done or not self._awaiting:
+        if self.done:
+            return
+        if not self._ready:
+            if self._subscribers_ready():
+                self._ready = True
+                self._wall_start = self._wall_now()
+                self._publish_state()
+            return
+        if not self._awaiting:
             return
         now = self._wall_now()
         if self._last_command_wall is None:

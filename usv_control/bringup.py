@@ -1,0 +1,278 @@
+"""Start the stack's nodes as separate processes (``usv bringup``).
+
+A small stand-in for ``ros2 launch``, which the PyPI ROS wheels do not provide. Every node
+is its own process (``python -m usv_control.nodes.<node> --ros-args ...``, the same code
+``ros2 run usv_control <exe>`` starts), reading its section of one scenario file. The group
+gets localhost-only discovery and its own ``ROS_DOMAIN_ID`` unless told otherwise, each
+node's output goes to ``<log_dir>/<node>.log`` (and, on request, to the terminal with a
+prefix), SIGINT/SIGTERM are forwarded to every node, and the group stops, non-zero, when a
+node dies. No ``rclpy`` here: this module only manages processes.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+__all__ = ["DEFAULT_DOMAIN", "NODE_MODULES", "NodeDied", "NodeSpec", "ProcessGroup",
+           "ros_environment", "run_bringup"]
+
+#: Python module of each node (the console scripts call their ``main``).
+NODE_MODULES = {
+    "usv_simulator": "usv_control.nodes.simulator",
+    "usv_controller": "usv_control.nodes.controller",
+    "usv_trajectory": "usv_control.nodes.trajectory",
+    "usv_recorder": "usv_control.nodes.recorder",
+}
+#: Domain of ``usv bringup`` when neither ``--domain`` nor ``ROS_DOMAIN_ID`` is given.
+DEFAULT_DOMAIN = 42
+
+
+class NodeDied(RuntimeError):
+    """A node of the group exited with a non-zero code."""
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """One node process.
+
+    Attributes:
+        node: Node executable name (a key of :data:`NODE_MODULES`).
+        params_file: ROS parameter file (``--params-file``), or None.
+        overrides: ``name -> value`` given as ``-p name:=value`` (values in YAML syntax).
+        namespace: ROS namespace (``-r __ns:=...``), or None.
+    """
+
+    node: str
+    params_file: Path | None = None
+    overrides: Mapping[str, str] = field(default_factory=dict)
+    namespace: str | None = None
+
+    def command(self) -> list[str]:
+        """The command line that runs this node with the current interpreter."""
+        if self.node not in NODE_MODULES:
+            raise ValueError(f"unknown node {self.node!r}; one of {sorted(NODE_MODULES)}")
+        cmd = [sys.executable, "-m", NODE_MODULES[self.node], "--ros-args"]
+        if self.params_file is not None:
+            cmd += ["--params-file", str(self.params_file)]
+        if self.namespace:
+            cmd += ["-r", f"__ns:={self.namespace}"]
+        for name, value in self.overrides.items():
+            cmd += ["-p", f"{name}:={value}"]
+        return cmd
+
+
+def ros_environment(domain: int, localhost: bool = True, log_dir: Path | None = None,
+                    base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """Environment of a node group: its domain, localhost-only discovery by default.
+
+    Args:
+        domain: ``ROS_DOMAIN_ID`` (0-101 with the default Fast DDS port mapping).
+        localhost: Restrict discovery to this machine (``ROS_AUTOMATIC_DISCOVERY_RANGE``).
+        log_dir: ``ROS_LOG_DIR`` of the nodes (default: unchanged).
+        base: Environment to start from (default: ``os.environ``).
+    """
+    if not 0 <= domain <= 101:
+        raise ValueError(f"ROS_DOMAIN_ID must be in [0, 101], got {domain}")
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST" if localhost else "SUBNET"
+    env.pop("ROS_STATIC_PEERS", None)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    env.setdefault("RCUTILS_COLORIZED_OUTPUT", "0")
+    if log_dir is not None:
+        env["ROS_LOG_DIR"] = str(log_dir)
+    return env
+
+
+class _Running:
+    def __init__(self, spec: NodeSpec, proc: subprocess.Popen, log: IO[str],
+                 pump: threading.Thread) -> None:
+        self.spec, self.proc, self.log, self.pump = spec, proc, log, pump
+
+
+class ProcessGroup:
+    """Node processes started and stopped together.
+
+    Args:
+        env: Environment of every node (see :func:`ros_environment`).
+        log_dir: Each node's combined output goes to ``<log_dir>/<name>.log``.
+        echo: Called with each output line, prefixed with ``[name]`` (None: files only).
+    """
+
+    def __init__(self, env: Mapping[str, str], log_dir: Path,
+                 echo: Callable[[str], None] | None = None) -> None:
+        self.env = dict(env)
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.echo = echo
+        self._nodes: dict[str, _Running] = {}
+
+    def start(self, spec: NodeSpec, name: str | None = None) -> subprocess.Popen:
+        """Start one node (in its own session, so only this group signals it)."""
+        name = name or spec.node
+        if name in self._nodes:
+            raise ValueError(f"a node named {name!r} is already in the group")
+        log = (self.log_dir / f"{name}.log").open("w")
+        proc = subprocess.Popen(spec.command(), env=self.env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, bufsize=1,
+                                start_new_session=True)
+        pump = threading.Thread(target=self._pump, args=(name, proc, log), daemon=True)
+        pump.start()
+        self._nodes[name] = _Running(spec, proc, log, pump)
+        return proc
+
+    def _pump(self, name: str, proc: subprocess.Popen, log: IO[str]) -> None:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            log.write(line)
+            log.flush()
+            if self.echo is not None:
+                self.echo(f"[{name}] {line.rstrip()}")
+
+    def returncode(self, name: str) -> int | None:
+        """Exit code of a node, None while it runs."""
+        return self._nodes[name].proc.poll()
+
+    def exited(self) -> dict[str, int]:
+        """Nodes that have exited, with their codes."""
+        return {n: r.proc.returncode for n, r in self._nodes.items() if r.proc.poll() is not None}
+
+    def log_text(self, name: str) -> str:
+        """Output of a node so far."""
+        return (self.log_dir / f"{name}.log").read_text(errors="replace")
+
+    def stop(self, names: Sequence[str] | None = None, timeout_s: float = 10.0) -> dict[str, int]:
+        """SIGINT the nodes (default: all), escalating to SIGTERM and SIGKILL after timeouts.
+
+        Returns:
+            Exit code of every stopped node.
+        """
+        chosen = [self._nodes[n] for n in (names if names is not None else list(self._nodes))]
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            alive = [r for r in chosen if r.proc.poll() is None]
+            if not alive:
+                break
+            for r in alive:
+                try:
+                    r.proc.send_signal(sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + timeout_s
+            for r in alive:
+                try:
+                    r.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+        codes = {}
+        for name, r in self._nodes.items():
+            if r in chosen:
+                r.pump.join(timeout=5.0)
+                r.log.close()
+                codes[name] = r.proc.returncode
+        return codes
+
+    def __enter__(self) -> ProcessGroup:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
+
+@contextmanager
+def forwarded_signals() -> Iterator[list[int]]:
+    """Collect SIGINT/SIGTERM while the block runs (the caller stops its nodes)."""
+    received: list[int] = []
+
+    def handler(signum: int, frame: object) -> None:
+        received.append(signum)
+
+    previous = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield received
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, h)
+
+
+def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | None = None,
+                record: Path | None = None, mode: str | None = None,
+                duration_s: float | None = None, localhost: bool = True,
+                log_dir: Path | None = None, echo: Callable[[str], None] | None = print,
+                poll_s: float = 0.05) -> int:
+    """Run simulator, controller, trajectory (and a recorder) until stopped or a node dies.
+
+    Args:
+        scenario: Parameter file with the ``usv_simulator``, ``usv_controller`` and
+            ``usv_trajectory`` sections.
+        domain: ``ROS_DOMAIN_ID``; default ``$ROS_DOMAIN_ID`` or :data:`DEFAULT_DOMAIN`.
+        namespace: Namespace of every node, e.g. ``/usv1``.
+        record: Record every topic into this bag folder.
+        mode: Simulator mode override (``realtime`` or ``lockstep``).
+        duration_s: Stop after this much simulated time (the simulator's ``stop_after_s``).
+        localhost: Localhost-only discovery.
+        log_dir: Node logs (default ``runs/bringup_logs``).
+        echo: Where prefixed node output goes (None: log files only).
+        poll_s: How often the processes are checked [s].
+
+    Returns:
+        0 when stopped by a signal or when the simulation reached ``duration_s``; 1 when a
+        node died.
+    """
+    scenario = Path(scenario)
+    if not scenario.is_file():
+        raise FileNotFoundError(f"scenario file not found: {scenario}")
+    if domain is None:
+        domain = int(os.environ.get("ROS_DOMAIN_ID", DEFAULT_DOMAIN))
+    log_dir = Path(log_dir or "runs/bringup_logs")
+    env = ros_environment(domain, localhost, log_dir / "ros")
+    sim: dict[str, str] = {}
+    if mode is not None:
+        sim["mode"] = mode
+    if duration_s is not None:
+        sim["stop_after_s"] = repr(float(duration_s))
+    lockstep = mode == "lockstep"
+    if lockstep:  # one simulator period per control period
+        from usv_control.scenario import load_scenario
+
+        sim["odom_rate_hz"] = repr(float(load_scenario(scenario).controller_node.rate_hz))
+    # lockstep: the controller runs on odometry stamps and the reference starts at t = 0
+    ctl = {"trigger": "odometry"} if lockstep else {}
+    traj = {"start_at_now": "false", "start_time_s": "0.0"} if lockstep else {}
+    specs = [("usv_trajectory", traj), ("usv_controller", ctl), ("usv_simulator", sim)]
+    say = echo or (lambda _line: None)
+    say(f"usv bringup: ROS_DOMAIN_ID={domain}, discovery "
+        f"{'localhost only' if localhost else 'subnet'}, logs in {log_dir}")
+    with forwarded_signals() as signals, ProcessGroup(env, log_dir, echo) as group:
+        if record is not None:
+            group.start(NodeSpec("usv_recorder", overrides={
+                "output": str(record)},
+                namespace=namespace))
+        for node, overrides in specs:
+            group.start(NodeSpec(node, scenario, overrides, namespace))
+        while True:
+            if signals:
+                say("usv bringup: stopping (signal)")
+                group.stop()
+                return 0
+            exited = group.exited()
+            failed = {n: c for n, c in exited.items() if c != 0}
+            if failed:
+                say(f"usv bringup: node(s) died: {failed}; stopping the rest")
+                group.stop()
+                return 1
+            if "usv_simulator" in exited:  # reached stop_after_s
+                say("usv bringup: simulation finished; stopping the nodes")
+                codes = group.stop()
+                bad = {n: c for n, c in codes.items() if c not in (0, None)}
+                return 1 if bad else 0
+            time.sleep(poll_s)
