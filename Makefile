@@ -22,7 +22,7 @@ demo: venv
 experiment: demo
 
 test: venv
-	$(BIN)/ruff check usv_control usv_sim usv_msgs_py test bench
+	$(BIN)/ruff check usv_control usv_sim usv_msgs_py test bench launch
 	$(BIN)/python -m pytest -q test
 
 bench: venv

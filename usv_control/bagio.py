@@ -681,6 +681,8 @@ def read_bag(
             conns = [c for c in reader.connections if topics is None or c.topic in topics]
             for c in conns:
                 out.setdefault(c.topic, [])
+            if not conns:  # (rosbags reads every connection when given none)
+                return out
             for conn, t_ns, data in reader.messages(connections=conns):
                 msg = bytes(data) if raw else reader.deserialize(data, conn.msgtype)
                 out[conn.topic].append((t_ns, msg))

@@ -15,16 +15,15 @@ import os
 import signal
 import subprocess
 import sys
-import threading
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
 
-__all__ = ["DEFAULT_DOMAIN", "NODE_MODULES", "NodeDied", "NodeSpec", "ProcessGroup",
-           "ros_environment", "run_bringup"]
+__all__ = ["DEFAULT_DOMAIN", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES", "STACK_TOPICS",
+           "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory", "ros_environment",
+           "run_bringup"]
 
 #: Python module of each node (the console scripts call their ``main``).
 NODE_MODULES = {
@@ -32,6 +31,20 @@ NODE_MODULES = {
     "usv_controller": "usv_control.nodes.controller",
     "usv_trajectory": "usv_control.nodes.trajectory",
     "usv_recorder": "usv_control.nodes.recorder",
+}
+#: Topics of one vessel's stack (relative names), what ``usv demo`` records (no ``/clock``:
+#: lockstep runs on message stamps).
+STACK_TOPICS = ("odom", "cmd_wrench", "reference_path", "controller/command",
+                "controller/tracking_error", "controller/sliding_surface",
+                "controller/uncertainty_estimate", "/diagnostics",
+                "ground_truth/lumped_uncertainty", "ground_truth/disturbance",
+                "ground_truth/applied_wrench")
+#: Start gates of a recorded lockstep run: the simulator publishes its first state only when
+#: the controller and the recorder subscribe, the controller sends its first command only when
+#: the simulator and the recorder do, so the bag holds the run from its first step.
+RECORDED_LOCKSTEP_GATES = {
+    "usv_simulator": {"min_odom_subscribers": "2", "min_ground_truth_subscribers": "1"},
+    "usv_controller": {"min_command_subscribers": "2", "min_diagnostics_subscribers": "1"},
 }
 #: Domain of ``usv bringup`` when neither ``--domain`` nor ``ROS_DOMAIN_ID`` is given.
 DEFAULT_DOMAIN = 42
@@ -94,19 +107,40 @@ def ros_environment(domain: int, localhost: bool = True, log_dir: Path | None = 
     return env
 
 
+def clean_shared_memory(env: Mapping[str, str]) -> None:
+    """Remove the Fast DDS shared-memory segments that killed processes left behind."""
+    fastdds = Path(sys.executable).with_name("fastdds")
+    if fastdds.exists():
+        subprocess.run([str(fastdds), "shm", "clean"], env=dict(env), timeout=30,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
+    """Ask Linux to SIGTERM this child when the launching process dies (even by SIGKILL)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 class _Running:
-    def __init__(self, spec: NodeSpec, proc: subprocess.Popen, log: IO[str],
-                 pump: threading.Thread) -> None:
-        self.spec, self.proc, self.log, self.pump = spec, proc, log, pump
+    def __init__(self, spec: NodeSpec, proc: subprocess.Popen, log_path: Path) -> None:
+        self.spec, self.proc, self.log_path = spec, proc, log_path
+        self.echoed = 0  # bytes of the log already echoed
 
 
 class ProcessGroup:
     """Node processes started and stopped together.
 
+    Each node's stdout and stderr go straight to ``<log_dir>/<name>.log``; :meth:`follow`
+    echoes new lines. Nodes get SIGTERM if the launching process dies.
+
     Args:
         env: Environment of every node (see :func:`ros_environment`).
-        log_dir: Each node's combined output goes to ``<log_dir>/<name>.log``.
-        echo: Called with each output line, prefixed with ``[name]`` (None: files only).
+        log_dir: Where the node logs go.
+        echo: Called by :meth:`follow` with each new line, prefixed with ``[name]``.
     """
 
     def __init__(self, env: Mapping[str, str], log_dir: Path,
@@ -122,22 +156,27 @@ class ProcessGroup:
         name = name or spec.node
         if name in self._nodes:
             raise ValueError(f"a node named {name!r} is already in the group")
-        log = (self.log_dir / f"{name}.log").open("w")
-        proc = subprocess.Popen(spec.command(), env=self.env, stdout=subprocess.PIPE,
-                                stderr=subprocess.STDOUT, text=True, bufsize=1,
-                                start_new_session=True)
-        pump = threading.Thread(target=self._pump, args=(name, proc, log), daemon=True)
-        pump.start()
-        self._nodes[name] = _Running(spec, proc, log, pump)
+        log_path = self.log_dir / f"{name}.log"
+        with log_path.open("wb") as log:
+            proc = subprocess.Popen(spec.command(), env=self.env, stdout=log,
+                                    stderr=subprocess.STDOUT, start_new_session=True,
+                                    preexec_fn=_die_with_parent)  # noqa: PLW1509
+        self._nodes[name] = _Running(spec, proc, log_path)
         return proc
 
-    def _pump(self, name: str, proc: subprocess.Popen, log: IO[str]) -> None:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            log.write(line)
-            log.flush()
-            if self.echo is not None:
-                self.echo(f"[{name}] {line.rstrip()}")
+    def follow(self) -> None:
+        """Echo the complete lines the nodes wrote since the last call."""
+        if self.echo is None:
+            return
+        for name, r in self._nodes.items():
+            with r.log_path.open("rb") as f:
+                f.seek(r.echoed)
+                chunk = f.read()
+            end = chunk.rfind(b"\n") + 1
+            if end:
+                r.echoed += end
+                for line in chunk[:end].decode(errors="replace").splitlines():
+                    self.echo(f"[{name}] {line}")
 
     def returncode(self, name: str) -> int | None:
         """Exit code of a node, None while it runs."""
@@ -173,13 +212,10 @@ class ProcessGroup:
                     r.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
                     pass
-        codes = {}
-        for name, r in self._nodes.items():
-            if r in chosen:
-                r.pump.join(timeout=5.0)
-                r.log.close()
-                codes[name] = r.proc.returncode
-        return codes
+        self.follow()
+        if any(r.proc.returncode == -signal.SIGKILL for r in chosen):
+            clean_shared_memory(self.env)
+        return {name: r.proc.returncode for name, r in self._nodes.items() if r in chosen}
 
     def __enter__(self) -> ProcessGroup:
         return self
@@ -248,6 +284,9 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
     # lockstep: the controller runs on odometry stamps and the reference starts at t = 0
     ctl = {"trigger": "odometry"} if lockstep else {}
     traj = {"start_at_now": "false", "start_time_s": "0.0"} if lockstep else {}
+    if lockstep and record is not None:
+        ctl.update(RECORDED_LOCKSTEP_GATES["usv_controller"])
+        sim.update(RECORDED_LOCKSTEP_GATES["usv_simulator"])
     specs = [("usv_trajectory", traj), ("usv_controller", ctl), ("usv_simulator", sim)]
     say = echo or (lambda _line: None)
     say(f"usv bringup: ROS_DOMAIN_ID={domain}, discovery "
@@ -270,6 +309,7 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
                 say(f"usv bringup: node(s) died: {failed}; stopping the rest")
                 group.stop()
                 return 1
+            group.follow()
             if "usv_simulator" in exited:  # reached stop_after_s
                 say("usv bringup: simulation finished; stopping the nodes")
                 codes = group.stop()

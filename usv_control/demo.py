@@ -23,7 +23,14 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from usv_control.baglog import runlog_from_bag
-from usv_control.bringup import NodeDied, NodeSpec, ProcessGroup, ros_environment
+from usv_control.bringup import (
+    RECORDED_LOCKSTEP_GATES,
+    STACK_TOPICS,
+    NodeDied,
+    NodeSpec,
+    ProcessGroup,
+    ros_environment,
+)
 from usv_control.experiment import write_outputs
 from usv_control.runlog import RunLog
 from usv_control.scenario import Scenario, load_scenario
@@ -62,6 +69,7 @@ class DemoSettings:
 def _wait(cond: Callable[[], bool], timeout_s: float, what: str, group: ProcessGroup) -> None:
     deadline = time.monotonic() + timeout_s
     while not cond():
+        group.follow()
         failed = {n: c for n, c in group.exited().items() if c != 0}
         if failed:
             name = next(iter(failed))
@@ -104,19 +112,20 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
             "horizon_s": repr(float(horizon))}, namespace),
         NodeSpec("usv_controller", scenario_file, {
             **common, "controller": controller, "trigger": "odometry",
-            "min_command_subscribers": "2", "min_diagnostics_subscribers": "1",
+            **RECORDED_LOCKSTEP_GATES["usv_controller"],
             "diagnostics_decimation": str(settings.diagnostics_decimation)}, namespace),
         NodeSpec("usv_simulator", scenario_file, {
             "mode": "lockstep", "odom_rate_hz": repr(float(rate)),
             "stop_after_s": repr(float(duration)), "watchdog_s": repr(settings.watchdog_s),
-            "min_odom_subscribers": "2", "min_ground_truth_subscribers": "1",
+            **RECORDED_LOCKSTEP_GATES["usv_simulator"],
             "ground_truth_decimation": str(settings.ground_truth_decimation),
             "progress_period_s": repr(max(duration / 10.0, 0.1))}, namespace),
     ]
     start = time.perf_counter()
     with ProcessGroup(env, log_dir, echo) as group:
+        topics = "[" + ", ".join(f"'{t}'" for t in STACK_TOPICS) + "]"
         group.start(NodeSpec("usv_recorder", overrides={
-            "output": str(bag), **common}, namespace=namespace))
+            "output": str(bag), "topics": topics, **common}, namespace=namespace))
         _wait(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag", group)
         for spec in nodes:
             group.start(spec)

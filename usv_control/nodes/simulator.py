@@ -127,7 +127,7 @@ class SimulatorNode(Node):
         sim, cfg = self.sim, self.config
         self._odom_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
                                                    cfg.body_frame))
-        if self._clock_pub is not None:
+        if self._clock_pub is not None and listened(self._clock_pub):
             self._clock_pub.publish(ClockMsg(clock=seconds_to_time(t)))
         if round(sim.t / self.period) % cfg.ground_truth_decimation == 0:
             if listened(self._fu_pub):

@@ -1,0 +1,155 @@
+"""Helpers of the DDS tests: isolated environments, node processes, a probe node, polling.
+
+Every DDS test picks its own ``ROS_DOMAIN_ID``, restricts discovery to localhost and logs into
+its temporary folder. Waits poll a condition against a deadline (no fixed sleeps).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+REPO = Path(__file__).resolve().parents[1]
+SCENARIO = REPO / "config" / "scenarios" / "paper.yaml"
+
+
+def ros_env(domain: int, tmp_path: Path) -> dict[str, str]:
+    """Environment of one DDS test (its own domain, localhost discovery, private logs)."""
+    assert 1 <= domain <= 101
+    log_dir = tmp_path / "ros_log"
+    log_dir.mkdir(exist_ok=True)
+    env = dict(os.environ)
+    env.pop("ROS_STATIC_PEERS", None)
+    env.update({"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+                "ROS_LOG_DIR": str(log_dir), "PYTHONUNBUFFERED": "1",
+                "RCUTILS_COLORIZED_OUTPUT": "0"})
+    return env
+
+
+def node_command(module: str, *ros_args: str, params_file: Path | None = SCENARIO) -> list[str]:
+    """Command line of a node module with ``--ros-args``."""
+    cmd = [sys.executable, "-m", module, "--ros-args"]
+    if params_file is not None:
+        cmd += ["--params-file", str(params_file)]
+    return cmd + list(ros_args)
+
+
+class Proc:
+    """A node process whose output goes to a file."""
+
+    def __init__(self, cmd: Sequence[str], env: dict, log: Path) -> None:
+        self.log = log
+        self._out = log.open("w")
+        self.proc = subprocess.Popen(list(cmd), env=env, cwd=REPO, stdout=self._out,
+                                     stderr=subprocess.STDOUT)
+
+    def text(self) -> str:
+        self._out.flush()
+        return self.log.read_text(errors="replace")
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(sig)
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait(timeout=timeout)
+        self._out.close()
+        return self.proc.returncode
+
+
+@contextmanager
+def processes(env: dict, tmp_path: Path) -> Iterator[Callable[..., Proc]]:
+    """Start processes with ``start(name, cmd)``; all are stopped (SIGINT, then kill) at exit."""
+    started: list[Proc] = []
+
+    def start(name: str, cmd: Sequence[str]) -> Proc:
+        p = Proc(cmd, env, tmp_path / f"{name}.log")
+        started.append(p)
+        return p
+
+    try:
+        yield start
+    finally:
+        killed = False
+        for p in reversed(started):
+            code = p.stop()
+            killed |= code == -signal.SIGKILL
+        if killed:
+            fastdds = Path(sys.executable).with_name("fastdds")
+            subprocess.run([str(fastdds), "shm", "clean"], env=env, timeout=30, check=False,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+class Probe:
+    """A node in this test process (own context and domain) with helpers to wait and record."""
+
+    def __init__(self, env: dict) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
+        self.node = rclpy.create_node("test_probe", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.received: dict[str, list[Any]] = {}
+
+    def record(self, msg_type: Any, topic: str, qos: Any) -> list[Any]:
+        """Subscribe and keep every message of ``topic``; returns the (growing) list."""
+        box = self.received.setdefault(topic, [])
+        self.node.create_subscription(msg_type, topic, box.append, qos)
+        return box
+
+    def spin_until(self, cond: Callable[[], bool], timeout: float, what: str,
+                   procs: Sequence[Proc] = ()) -> None:
+        """Spin this node until ``cond()`` holds; fail after ``timeout`` s or if a process died."""
+        deadline = time.monotonic() + timeout
+        while not cond():
+            for p in procs:
+                if p.proc.poll() is not None:
+                    raise AssertionError(f"{p.log.stem} exited ({p.proc.returncode}) while "
+                                         f"waiting for {what}:\n{p.text()[-2000:]}")
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+            self.executor.spin_once(timeout_sec=0.01)
+
+    def spin_for(self, seconds: float) -> None:
+        """Spin for a fixed span (to observe that something does *not* happen, or to pace)."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=min(0.01, max(0.0, end - time.monotonic())))
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+@contextmanager
+def probe(env: dict) -> Iterator[Probe]:
+    """A :class:`Probe`, shut down at exit."""
+    p = Probe(env)
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+def diagnostics_values(msgs: list[Any], name_part: str) -> dict[str, str]:
+    """Key/values of the newest ``/diagnostics`` status whose name contains ``name_part``."""
+    for array in reversed(msgs):
+        for status in array.status:
+            if name_part in status.name:
+                return {kv.key: kv.value for kv in status.values} | {"_message": status.message}
+    return {}
