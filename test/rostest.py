@@ -51,7 +51,8 @@ class Proc:
                                      stderr=subprocess.STDOUT)
 
     def text(self) -> str:
-        self._out.flush()
+        if not self._out.closed:
+            self._out.flush()
         return self.log.read_text(errors="replace")
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
