@@ -3,9 +3,9 @@
 PYTHON ?= python3.11
 VENV   ?= .venv
 BIN    := $(VENV)/bin
-OUT    ?= runs/paper
+OUT    ?= runs/demo
 
-.PHONY: venv demo experiment test lint bench clean
+.PHONY: venv demo experiment test lint bench bench-dds clean
 
 $(BIN)/usv: requirements/lock.txt setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -16,10 +16,13 @@ $(BIN)/usv: requirements/lock.txt setup.py
 
 venv: $(BIN)/usv
 
+# The main job: every controller in lockstep over DDS, recorded to MCAP, analysed from the bags.
 demo: venv
-	$(BIN)/usv experiment config/scenarios/paper.yaml --out $(OUT)
+	$(BIN)/usv demo config/scenarios/paper.yaml --out $(OUT)
 
-experiment: demo
+# The same scenario offline (no DDS), with the ablations.
+experiment: venv
+	$(BIN)/usv experiment config/scenarios/paper.yaml --out runs/paper
 
 test: venv
 	$(BIN)/ruff check usv_control usv_sim usv_msgs_py test bench launch
@@ -27,6 +30,9 @@ test: venv
 
 bench: venv
 	$(BIN)/python bench/bench_core.py
+
+bench-dds: venv
+	$(BIN)/python bench/bench_dds.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

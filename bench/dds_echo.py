@@ -45,6 +45,7 @@ class Ping(Node):
         self.t_first = None
 
     def send(self) -> None:
+        """Publish the next odometry message."""
         msg = Odometry()
         msg.header.stamp.sec = self.sent
         self._pub.publish(msg)

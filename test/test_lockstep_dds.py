@@ -8,6 +8,7 @@ message conversions (NED/ENU, FRD/FLU, yaw quaternions, nanosecond stamps).
 from __future__ import annotations
 
 import dataclasses
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -107,3 +108,55 @@ def test_bringup_exits_nonzero_when_a_node_dies(tmp_path: Path) -> None:
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "usv_controller" in proc.stdout and "died" in proc.stdout
     assert "rate_hz" in (tmp_path / "logs" / "usv_controller.log").read_text()
+
+
+def _node_pids(domain: int) -> list[int]:
+    """PIDs of usv node processes running on ``domain`` (from /proc)."""
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes()
+            env = (entry / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if b"usv_control.nodes." in cmd and f"ROS_DOMAIN_ID={domain}".encode() in env:
+            pids.append(int(entry.name))
+    return pids
+
+
+def _wait_for(cond, timeout: float, what: str) -> None:
+    import time
+
+    deadline = time.monotonic() + timeout
+    while not cond():
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+        time.sleep(0.05)
+
+
+@pytest.mark.parametrize("how", ["sigint", "sigkill"])
+def test_bringup_stops_its_nodes(tmp_path: Path, how: str) -> None:
+    import signal
+
+    domain = 31 if how == "sigint" else 32
+    env = ros_env(domain, tmp_path)
+    logs = tmp_path / "logs"
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "usv_control.cli", "bringup", str(SCENARIO), "--domain",
+         str(domain), "--quiet", "--log-dir", str(logs)],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        _wait_for(lambda: len(_node_pids(domain)) == 3, 30, "three node processes")
+        _wait_for(lambda: "reference path" in (logs / "usv_controller.log").read_text(), 30,
+                  "the controller to receive the path")
+        proc.send_signal(signal.SIGINT if how == "sigint" else signal.SIGKILL)
+        proc.wait(timeout=30)
+        _wait_for(lambda: not _node_pids(domain), 20, "the nodes to exit")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for pid in _node_pids(domain):
+            os.kill(pid, signal.SIGKILL)
+    assert proc.returncode == (0 if how == "sigint" else -signal.SIGKILL)

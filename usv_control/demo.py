@@ -195,8 +195,13 @@ def run_demo(scenario_file: str | Path, out_dir: str | Path,
         logs.append(runlog_from_bag(out / "bags" / name, name, meta={
             "controller": name, "description": f"{name} in lockstep over DDS (from its bag)",
             "wall_time_s": info["wall_time_s"], "real_time_factor": info["real_time_factor"]}))
+        expected = round(scenario.experiment.duration_s * scenario.controller_node.rate_hz) + 1
+        info["steps_in_bag"] = int(logs[-1].t.size)
+        info["steps_expected"] = expected
         if progress is not None:
-            progress(f"  [{name}] {logs[-1].t.size} steps read back from the bag")
+            progress(f"  [{name}] {logs[-1].t.size} of {expected} steps read back from the bag"
+                     + ("" if logs[-1].t.size == expected else
+                        " (WARNING: the recorder missed some; metrics use what it kept)"))
     result = write_outputs(scenario, logs, out, progress, plots)
     total = time.perf_counter() - t0
     result["demo"] = {"total_wall_time_s": total, "runs": runs,

@@ -59,6 +59,8 @@ class ParamSpec:
             return "one of " + ", ".join(self.choices)
         if self.kind is bool:
             return "true or false"
+        if self.kind is str:
+            return "a non-empty string"
         lo = "-inf" if self.low is None else f"{self.low:g}"
         hi = "inf" if self.high is None else f"{self.high:g}"
         bracket = "(" if self.open_low or self.low is None else "["
@@ -78,7 +80,8 @@ class ParamSpec:
                 raise ParamError(bad)
             return value
         if kind is str:
-            if not isinstance(value, str) or (self.choices and value not in self.choices):
+            if not isinstance(value, str) or not value or \
+                    (self.choices and value not in self.choices):
                 raise ParamError(bad)
             return value
         if kind is int:

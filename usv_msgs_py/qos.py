@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ["CLOCK_QOS", "COMMAND_QOS", "DIAGNOSTICS_QOS", "ODOMETRY_QOS", "PATH_QOS"]
+__all__ = ["ANALYSIS_QOS", "CLOCK_QOS", "COMMAND_PUBLISHER_QOS", "COMMAND_QOS",
+           "DIAGNOSTICS_QOS", "ODOMETRY_PUBLISHER_QOS", "ODOMETRY_QOS", "PATH_QOS",
+           "STREAM_HISTORY_DEPTH", "publisher_profile"]
 
 # Odometry (plant -> controller): small, frequent, latest wins. Keep-last 1 so that a
 # subscriber that stalls resumes on the newest state instead of working through a queue of
@@ -66,3 +68,25 @@ CLOCK_QOS = QoSProfile(
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
+
+
+#: History depth of the publishers of 1 kHz streams (odometry, commands, analysis topics):
+#: a reliable keep-last writer drops samples a slow reader has not acknowledged once its
+#: history is full, so a recorder that stalls for a moment (disk flush, garbage collection)
+#: would lose messages with depth 1. 1000 samples = 1 s at 1 kHz. The control subscriptions
+#: keep depth 1 (latest state, latest command); DDS delivers in order, so the deeper writer
+#: history never makes an old command overtake a newer one.
+STREAM_HISTORY_DEPTH = 1000
+
+
+def publisher_profile(profile: QoSProfile, depth: int = STREAM_HISTORY_DEPTH) -> QoSProfile:
+    """``profile`` with a deeper keep-last history, for the publisher side of a stream."""
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=profile.reliability, durability=profile.durability)
+
+
+ODOMETRY_PUBLISHER_QOS = publisher_profile(ODOMETRY_QOS)
+COMMAND_PUBLISHER_QOS = publisher_profile(COMMAND_QOS)
+# Ground truth and controller internals: read by recorders and plotters that want every
+# sample; the same deep, reliable, volatile profile on both sides.
+ANALYSIS_QOS = publisher_profile(ODOMETRY_QOS)

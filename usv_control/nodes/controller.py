@@ -39,7 +39,13 @@ from usv_msgs_py.messages import (
     wrench_from_tau,
     wrench_stamped_from_tau,
 )
-from usv_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS, PATH_QOS
+from usv_msgs_py.qos import (
+    ANALYSIS_QOS,
+    COMMAND_PUBLISHER_QOS,
+    DIAGNOSTICS_QOS,
+    ODOMETRY_QOS,
+    PATH_QOS,
+)
 
 __all__ = ["ControllerNode", "main"]
 
@@ -61,15 +67,15 @@ class ControllerNode(Node):
             where="usv_controller.")
         self.period = 1.0 / self.config.rate_hz
         self._law = self._make_law(values)
-        self._cmd_pub = self.create_publisher(Wrench, "cmd_wrench", COMMAND_QOS)
+        self._cmd_pub = self.create_publisher(Wrench, "cmd_wrench", COMMAND_PUBLISHER_QOS)
         self._stamped_pub = analysis_publisher(self, WrenchStamped, "controller/command",
-                                                  ODOMETRY_QOS)
+                                                  ANALYSIS_QOS)
         self._err_pub = analysis_publisher(self, Vector3Stamped, "controller/tracking_error",
-                                              ODOMETRY_QOS)
+                                              ANALYSIS_QOS)
         self._surf_pub = analysis_publisher(self, Vector3Stamped, "controller/sliding_surface",
-                                               ODOMETRY_QOS)
+                                               ANALYSIS_QOS)
         self._est_pub = analysis_publisher(self, Vector3Stamped, "controller/uncertainty_estimate",
-                                              ODOMETRY_QOS)
+                                              ANALYSIS_QOS)
         self._diag_pub = analysis_publisher(self, DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         self.create_subscription(Odometry, "odom", self._on_odometry, ODOMETRY_QOS)
         self.create_subscription(Path, "reference_path", self._on_path, PATH_QOS)

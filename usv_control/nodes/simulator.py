@@ -12,7 +12,8 @@ Modes:
   latest command and publishes.
 * ``lockstep``: after publishing the state at ``t_k`` it waits for one command, then
   integrates one period ``1/odom_rate_hz`` and publishes ``t_{k+1}``: deterministic and as
-  fast as the loop allows. Until the first command arrives it re-publishes ``t_0``.
+  fast as the loop allows. Until the first command arrives it re-publishes ``t_0``; with
+  ``stop_after_s`` it exits once the command for the final state arrived.
 
 Watchdog: when no command arrived for ``watchdog_s`` of wall time the thrust is zeroed (and in
 lockstep time advances at wall-clock pace with zero thrust until commands resume).
@@ -47,7 +48,7 @@ from usv_msgs_py.messages import (
     vector3_stamped_from_array,
     wrench_stamped_from_tau,
 )
-from usv_msgs_py.qos import CLOCK_QOS, COMMAND_QOS, ODOMETRY_QOS
+from usv_msgs_py.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, ODOMETRY_PUBLISHER_QOS
 from usv_sim.cybership2 import parameter_set
 from usv_sim.simulation import VesselSimulation
 
@@ -74,13 +75,13 @@ class SimulatorNode(Node):
         self.lockstep = node.mode is SimMode.LOCKSTEP
         self.owns_clock = node.publish_clock or self.lockstep
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self._odom_pub = self.create_publisher(Odometry, "odom", ODOMETRY_QOS)
+        self._odom_pub = self.create_publisher(Odometry, "odom", ODOMETRY_PUBLISHER_QOS)
         self._fu_pub = analysis_publisher(self, Vector3Stamped, "ground_truth/lumped_uncertainty",
-                                             ODOMETRY_QOS)
+                                             ANALYSIS_QOS)
         self._delta_pub = analysis_publisher(self, WrenchStamped, "ground_truth/disturbance",
-                                                ODOMETRY_QOS)
+                                                ANALYSIS_QOS)
         self._applied_pub = analysis_publisher(self, WrenchStamped, "ground_truth/applied_wrench",
-                                                  ODOMETRY_QOS)
+                                                  ANALYSIS_QOS)
         self._clock_pub = (analysis_publisher(self, ClockMsg, "/clock", CLOCK_QOS)
                            if self.owns_clock else None)
         self.create_subscription(Wrench, "cmd_wrench", self._on_command, COMMAND_QOS)
@@ -95,6 +96,8 @@ class SimulatorNode(Node):
         self.watchdog_trips = 0
         self.done = False
         self._start_time = self._ros_now() if not self.owns_clock else 0.0
+        self._final = False  # lockstep: the final state is out
+        self._pace_origin: float | None = None  # realtime: wall time of simulated t = 0
         if self.lockstep:
             self.create_timer(0.01, self._lockstep_tick, clock=self._wall)
         else:
@@ -167,7 +170,10 @@ class SimulatorNode(Node):
             return
         if stop > 0.0 and self.sim.t >= stop - 1e-9:
             self._publish_state()
-            self._finish()
+            if self.lockstep:
+                self._final = True  # end once the command for the final state is in
+            else:
+                self._finish()
             return
         self._publish_state()
 
@@ -198,6 +204,8 @@ class SimulatorNode(Node):
         self.sim.set_command(tau)
         if self.lockstep and self._awaiting:
             self._awaiting = False
+            if self._final:
+                self._finish()
             self._step()
 
     def _watchdog_expired(self, now: float) -> bool:
@@ -212,11 +220,25 @@ class SimulatorNode(Node):
             self.sim.set_command(np.zeros(3))
 
     def _realtime_tick(self) -> None:
+        """Integrate the periods that elapsed on the wall clock since the last tick.
+
+        The stamps start at the node clock's time of the first tick, so odometry is never
+        older than one period however long the start-up took, and a late tick is caught up
+        with several integration periods instead of letting simulated time fall behind.
+        """
         if self.done:
             return
-        if self._watchdog_expired(self._wall_now()):
+        now = self._wall_now()
+        if self._pace_origin is None:
+            self._pace_origin = now - self.sim.t - self.period
+            if not self.owns_clock:
+                self._start_time = self._ros_now() - self.sim.t - self.period
+        periods = int((now - self._pace_origin - self.sim.t) / self.period + 1e-6)
+        if periods < 1:
+            return
+        if self._watchdog_expired(now):
             self._zero_thrust()
-        self._step()
+        self._step(periods=periods)
 
     def _lockstep_tick(self) -> None:
         if self.done:
@@ -234,6 +256,8 @@ class SimulatorNode(Node):
             if now - self._published_wall > 0.1:  # waiting for the controller to start
                 self._publish_state()
             return
+        if self._final and self._watchdog_expired(now):
+            self._finish()  # the command for the final state never came
         behind = int((now - self._published_wall) / self.period)
         if self._watchdog_expired(now) and behind >= 1:
             self._zero_thrust()  # free-run at wall pace with zero thrust
