@@ -39,6 +39,7 @@ setup(
             "ros-jazzy-rmw-fastrtps-cpp==8.4.3",
         ],
         "dev": ["pytest>=8", "ruff>=0.5"],
+        "parquet": ["pyarrow>=14"],
     },
     zip_safe=True,
     maintainer="usv_control maintainers",

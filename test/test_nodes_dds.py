@@ -237,7 +237,8 @@ def test_bad_parameter_stops_the_node_with_one_line(tmp_path: Path, args, needle
     assert "Traceback" not in proc.stderr
 
 
-@pytest.mark.parametrize("content", [None, "usv_controller: [ros__parameters: {rate_hz: 1.0"])
+@pytest.mark.parametrize("content", [None, "usv_controller: [ros__parameters: {rate_hz: 1.0",
+                                     "usv_controller:\n  rate_hz: 1.0\n"])
 def test_missing_or_malformed_params_file_one_line(tmp_path: Path, content) -> None:
     env = ros_env(28, tmp_path)
     f = tmp_path / "params.yaml"
@@ -247,8 +248,9 @@ def test_missing_or_malformed_params_file_one_line(tmp_path: Path, content) -> N
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
-    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
-    assert len(errors) == 1 and "params" in errors[0]
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: parameter file")
+    assert str(f) in lines[0]
 
 
 def test_runtime_gain_changes_are_validated(tmp_path: Path) -> None:

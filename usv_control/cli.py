@@ -61,6 +61,60 @@ def _bringup(args: argparse.Namespace) -> int:
                        log_dir=Path(args.log_dir), echo=None if args.quiet else print)
 
 
+def _bag_info(args: argparse.Namespace) -> int:
+    from usv_control.baginfo import format_summary, summarize_bag
+
+    for i, bag in enumerate(args.bags):
+        if i:
+            print()
+        print(format_summary(summarize_bag(bag)))
+    return 0
+
+
+def _bag_analyze(args: argparse.Namespace) -> int:
+    import dataclasses as dc
+    from pathlib import Path
+
+    from usv_control.baginfo import open_bag_file
+    from usv_control.baglog import runlog_from_bag
+    from usv_control.experiment import write_outputs
+    from usv_control.scenario import load_scenario
+
+    bags = list(args.bags)
+    names = list(args.names) if args.names else [Path(b).resolve().name for b in bags]
+    if len(names) != len(bags) or len(set(names)) != len(names):
+        raise ValueError("give one distinct --names entry per bag")
+    logs = []
+    for bag, name in zip(bags, names):
+        folder, _ = open_bag_file(bag)
+        logs.append(runlog_from_bag(folder, name, args.namespace,
+                                    meta={"description": f"from bag {folder}"}))
+        print(f"{name}: {logs[-1].t.size} steps, {logs[-1].t[-1]:.2f} s from {folder}",
+              file=sys.stderr)
+    scenario = load_scenario(args.scenario)
+    scenario = dc.replace(scenario, controllers=tuple(names), ablations=())
+    result = write_outputs(scenario, logs, args.out, plots=not args.no_plots)
+    print(_summary_table(result))
+    return 0
+
+
+def _bag_export(args: argparse.Namespace) -> int:
+    from usv_control.bagexport import export_bag
+
+    written = export_bag(args.bag, args.out, args.format, args.topics)
+    for name, rows in written.items():
+        print(f"{rows:>8}  {args.out}/{name}")
+    return 0
+
+
+def _bag_replay(args: argparse.Namespace) -> int:
+    from usv_control.nodes.replay import ReplayOptions, replay
+
+    opts = ReplayOptions(rate=args.rate, topics=tuple(args.topics or ()), clock=args.clock,
+                         loop=args.loop, wait_subscribers=args.wait_subscribers)
+    return replay(args.bag, opts)
+
+
 def _summary_table(result: dict) -> str:
     rows = ["run                 settling[s]  rmse_pos[m]  rmse_psi[rad]  TV(tau) X/Y/N"]
     for name, m in result.items():
@@ -121,6 +175,39 @@ def build_parser() -> argparse.ArgumentParser:
     up.add_argument("--log-dir", default="runs/bringup_logs", help="node logs")
     up.add_argument("--quiet", action="store_true", help="node output to the log files only")
     up.set_defaults(func=_bringup)
+
+    bag = sub.add_parser("bag", help="inspect, replay, analyse and export recorded bags")
+    bsub = bag.add_subparsers(dest="bag_command", required=True)
+    info = bsub.add_parser("info", help="topics, types, counts, rates, duration, gaps")
+    info.add_argument("bags", nargs="+", help="bag folder(s) or .mcap file(s)")
+    info.set_defaults(func=_bag_info)
+    for name, helptext in (("analyze", "metrics, figures and report of one bag"),
+                           ("compare", "several bags side by side in one table and figures")):
+        an = bsub.add_parser(name, help=helptext)
+        an.add_argument("bags", nargs=1 if name == "analyze" else "+", help="bag folder(s)")
+        an.add_argument("--out", required=True, help="output folder")
+        an.add_argument("--names", nargs="+", default=None, help="run labels (default: "
+                        "the bag folder names)")
+        an.add_argument("--namespace", default="", help="namespace of the vessel's topics")
+        an.add_argument("--scenario", default="config/scenarios/paper.yaml",
+                        help="settling bands, steady window and gains for the bound")
+        an.add_argument("--no-plots", action="store_true", help="metrics and report only")
+        an.set_defaults(func=_bag_analyze)
+    ex = bsub.add_parser("export", help="one CSV or Parquet table per topic")
+    ex.add_argument("bag", help="bag folder or .mcap file")
+    ex.add_argument("--format", choices=("csv", "parquet"), default="csv")
+    ex.add_argument("--out", required=True, help="output folder")
+    ex.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    ex.set_defaults(func=_bag_export)
+    rp = bsub.add_parser("replay", help="publish the recorded messages over DDS")
+    rp.add_argument("bag", help="bag folder or .mcap file")
+    rp.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")
+    rp.add_argument("--topics", nargs="+", default=None, help="only these topics")
+    rp.add_argument("--clock", action="store_true", help="publish /clock from the bag")
+    rp.add_argument("--loop", action="store_true", help="start again at the end")
+    rp.add_argument("--wait-subscribers", type=int, default=0,
+                    help="wait until every topic has this many subscribers")
+    rp.set_defaults(func=_bag_replay)
     return parser
 
 
@@ -134,12 +221,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM stops started nodes like Ctrl-C
     try:
         return args.func(args)
-    except (ParamError, FileNotFoundError, ValueError) as exc:
-        print(f"usv: error: {exc}", file=sys.stderr)
-        return 2
     except (RuntimeError, TimeoutError) as exc:  # a node died, a run timed out
         print(f"usv: error: {exc}", file=sys.stderr)
         return 1
+    except (ParamError, ValueError, OSError) as exc:  # bad input: file, bag, value
+        print(f"usv: error: {exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("usv: interrupted", file=sys.stderr)
         return 130

@@ -7,11 +7,15 @@ loader validates with, so a value refused offline is refused by the node too, at
 
 from __future__ import annotations
 
+import importlib
+import re
 import sys
 from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
 from typing import Any
 
 import rclpy
+import yaml
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -25,7 +29,7 @@ from rclpy.node import Node
 
 from usv_control.params import ParamError, ParamSpec
 
-__all__ = ["ParameterSet", "analysis_publisher", "listened", "run_node"]
+__all__ = ["ParameterSet", "analysis_publisher", "listened", "message_class", "run_node"]
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
@@ -77,7 +81,7 @@ class ParameterSet:
                 param = node.declare_parameter(name, default,
                                                _descriptor(spec, name not in dynamic))
             except Exception as exc:  # rclpy raises several types for bad overrides
-                raise ParamError(f"{where}{name}: {_short(exc)}; expected "
+                raise ParamError(f"{where}{name}: {_declare_error(exc)}; expected "
                                  f"{spec.range_text()}") from None
             value = _plain(param.value)
             self.values[name] = spec.validate(() if value is None else value, where)
@@ -110,6 +114,43 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _declare_error(exc: Exception) -> str:
+    """The gist of rclpy's refusal of an override (value out of range, wrong type)."""
+    text = _short(exc)
+    value = re.search(r"Invalid parameter value \((.*?)\)", text)
+    if value:
+        return f"value {value.group(1)} is out of range"
+    typed = re.search(r"to '(.*?)' of type '(\w+)', expecting type '(\w+)'", text)
+    if typed:
+        hint = " (write floats with a decimal point, e.g. 5.0)" if typed.group(3) == "DOUBLE" \
+            else ""
+        return (f"value {typed.group(1)} is of type {typed.group(2).lower()}, expected "
+                f"{typed.group(3).lower()}{hint}")
+    return text
+
+
+def _params_file_problem(args: Sequence[str]) -> str | None:
+    """Say which ``--params-file`` cannot be read or parsed, and why (None: all look fine)."""
+    files = [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--params-file"]
+    for name in files:
+        path = Path(name)
+        if not path.is_file():
+            return f"parameter file {name} does not exist"
+        try:
+            content = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}" if mark is not None else ""
+            return f"parameter file {name} is not valid YAML{where}"
+        except OSError as exc:
+            return f"parameter file {name} cannot be read: {exc.strerror}"
+        if not isinstance(content, dict) or not all(
+                isinstance(v, dict) and "ros__parameters" in v for v in content.values()):
+            return (f"parameter file {name} is not in the 'node_name: ros__parameters: ...' "
+                    "layout")
+    return None
+
+
 def _short(exc: Exception) -> str:
     text = str(exc).strip().splitlines()
     return text[-1] if text else type(exc).__name__
@@ -122,11 +163,14 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None,
     Returns 0 on a clean stop (SIGINT/SIGTERM), 2 on a configuration error.
     """
     args = list(sys.argv if argv is None else argv)
+    problem = _params_file_problem(args)
+    if problem:  # before rcl, which would add its own less helpful error lines
+        print(f"error: {problem}", file=sys.stderr)
+        return 2
     try:
         rclpy.init(args=args)
     except Exception as exc:  # e.g. RCLError for a malformed --params-file
-        print(f"error: cannot start ROS: {_short(exc)} (check --params-file paths and YAML)",
-              file=sys.stderr)
+        print(f"error: cannot start ROS: {_short(exc)}", file=sys.stderr)
         return 2
     node = None
     code = 0
@@ -172,3 +216,9 @@ def analysis_publisher(node: Node, msg_type: Any, topic: str, qos: Any) -> Any:
     return node.create_publisher(msg_type, topic, qos,
                                  event_callbacks=PublisherEventCallbacks(
                                      use_default_callbacks=False))
+
+
+def message_class(msgtype: str) -> Any:
+    """The Python class of a ROS message type named ``pkg/msg/Name``."""
+    pkg, sub, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)

@@ -19,7 +19,6 @@ Run it as ``usv_recorder --ros-args -p output:=runs/my_bag`` or
 
 from __future__ import annotations
 
-import importlib
 import signal
 import sys
 import time
@@ -69,6 +68,7 @@ from usv_control.bagio import (
     qos_to_yaml,
     select_topics,
 )
+from usv_control.nodes.common import message_class
 
 __all__ = ["Recorder", "main", "offered_qos", "subscription_profile"]
 
@@ -131,11 +131,6 @@ def subscription_profile(choice: SubscriptionQos) -> QoSProfile:
             else DurabilityPolicy.VOLATILE
         ),
     )
-
-
-def _message_class(msgtype: str) -> Any:
-    pkg, sub, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)
 
 
 @dataclass
@@ -272,7 +267,7 @@ class Recorder(Node):
                             "a ROS 2 Jazzy standard message (unknown to the typestore)")
             return
         try:
-            msg_class = _message_class(msgtype)
+            msg_class = message_class(msgtype)
         except (ImportError, AttributeError, ValueError) as exc:
             self._warn_once(f"skip:{topic}", f"not recording {topic}: cannot import "
                             f"{msgtype}: {exc}")
@@ -314,7 +309,7 @@ class Recorder(Node):
         )
         self.destroy_subscription(rec.subscription)
         rec.subscription = self.create_subscription(
-            _message_class(rec.msgtype), topic, self._writer_for(topic),
+            message_class(rec.msgtype), topic, self._writer_for(topic),
             subscription_profile(choice), raw=True,
         )
         rec.qos = choice
