@@ -1,5 +1,8 @@
 """DDS benchmark of the nodes; prints one JSON document on stdout.
 
+Throughputs are the median of three interleaved runs (this machine's DDS figures vary by
+a factor of two from one minute to the next).
+
 * ``echo_floor``: a trivial echo pair (``bench/dds_echo.py``: Odometry in, Wrench out, no
   maths) in two processes: round trips per second back to back, and the round-trip latency at
   100 Hz (median, p99). This is the floor of Python DDS round trips on this machine.
@@ -172,19 +175,24 @@ def main() -> None:
     parser.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     args = parser.parse_args()
     n_echo, t_lock, n_lat = (1000, 1.0, 200) if args.quick else (5000, 10.0, 2000)
+    repeats = 1 if args.quick else 3
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        floor = echo_throughput(n_echo, tmp)
-        lockstep = lockstep_steps_per_s(t_lock, tmp)
+        floors, locks = [], []
+        for _ in range(repeats):  # interleaved, so both see the same machine load
+            floors.append(echo_throughput(n_echo, tmp))
+            locks.append(lockstep_steps_per_s(t_lock, tmp))
+        floor, lockstep = float(np.median(floors)), float(np.median(locks))
         echo_lat = latency_100hz([sys.executable, str(ROOT / "bench" / "dds_echo.py"),
                                   "echo"], 97, n_lat, tmp)
         ctl_lat = latency_100hz(_node("usv_control.nodes.controller", "-p", "rate_hz:=100.0",
                                       "-p", "trigger:=odometry"), 98, n_lat, tmp)
     report = {
-        "echo_floor": {"round_trips_per_s": floor, "latency_100hz": echo_lat},
+        "echo_floor": {"round_trips_per_s": floor, "runs": floors,
+                       "latency_100hz": echo_lat},
         "lockstep": {"controller": "rbf_ftfosmc", "simulated_s": t_lock,
-                     "steps_per_s": lockstep, "ratio_to_echo_floor": round(lockstep / floor, 3),
-                     "target_ratio": 0.8},
+                     "steps_per_s": lockstep, "runs": locks,
+                     "ratio_to_echo_floor": round(lockstep / floor, 3), "target_ratio": 0.8},
         "controller_latency_100hz": {**ctl_lat, "target_median_us": 2000.0,
                                      "echo_median_us": echo_lat["median_us"]},
     }

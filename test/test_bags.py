@@ -255,3 +255,24 @@ def test_replay_is_byte_exact_and_keeps_timing(golden, tmp_path: Path) -> None:
     assert clocks, "no /clock from the replay"
     clock_ns = {c.clock.sec * 10**9 + c.clock.nanosec for c in clocks}
     assert clock_ns <= {t for t, _ in recorded["/odom"]} | {t for t, _ in recorded["/cmd_wrench"]}
+
+
+def test_replay_loops_until_sigint(golden, tmp_path: Path) -> None:
+    import signal
+
+    from geometry_msgs.msg import Wrench
+    from rclpy.qos import QoSProfile
+
+    tmp, _, _ = golden
+    env = ros_env(34, tmp_path)
+    n = 3001
+    with processes(env, tmp_path) as start, probe(env) as p:
+        got = p.record(Wrench, "/cmd_wrench", QoSProfile(depth=5000))
+        proc = start("replay", [sys.executable, "-m", "usv_control.cli", "bag", "replay",
+                                str(tmp / "rbf_ftfosmc"), "--rate", "5", "--topics",
+                                "/cmd_wrench", "--loop", "--wait-subscribers", "1"])
+        p.spin_until(lambda: len(got) > n + 100, 60, "a second pass", [proc])
+        proc.proc.send_signal(signal.SIGINT)
+        p.spin_until(lambda: proc.proc.poll() is not None, 20, "the replay to stop")
+    assert proc.proc.returncode == 0
+    assert "done (2 passes)" in proc.text() or "done (3 passes)" in proc.text()
