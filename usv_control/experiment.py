@@ -15,6 +15,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from usv_control.bounds import total_time_bound
 from usv_control.controllers import ControllerConfig, make_controller
 from usv_control.metrics import compute_metrics
@@ -96,15 +98,17 @@ def simulate(run: RunSpec, reference: Reference, duration_s: float, control_peri
     wall0 = time.perf_counter()
     next_report = 0.1
     diverged_at = None
+    times = np.arange(steps + 1) * control_period_s
+    refs = reference.sample_many(times)  # the whole reference at once (vectorised)
     for k in range(steps + 1):
         t = k * control_period_s
-        ref = reference.sample(t)
+        x_r, x_r_dot, x_r_ddot = refs[0][k], refs[1][k], refs[2][k]
         eta, nu = vessel.eta, vessel.nu
-        tau = controller.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
+        tau = controller.step(t, eta, nu, x_r, x_r_dot, x_r_ddot)
         state = controller.state
         delta = vessel.current_disturbance()
-        log.append(t, eta=eta, nu=nu, x_r=ref.x_r, x_r_dot=ref.x_r_dot,
-                   x_r_ddot=ref.x_r_ddot, tau=tau, error=state.error, surface=state.surface,
+        log.append(t, eta=eta, nu=nu, x_r=x_r, x_r_dot=x_r_dot,
+                   x_r_ddot=x_r_ddot, tau=tau, error=state.error, surface=state.surface,
                    f_hat=state.f_hat, f_u=vessel.plant.lumped_uncertainty(eta, nu, delta),
                    delta=delta)
         if k == steps:

@@ -43,6 +43,16 @@ class Reference(abc.ABC):
     def sample(self, t: float) -> ReferenceSample:
         """Pose [m, m, rad], rate and acceleration at time ``t``."""
 
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(x_r, x_r_dot, x_r_ddot)``, each ``(N, 3)``, at the times ``(N,)`` [s].
+
+        Equal, sample by sample, to :meth:`sample`; subclasses vectorise it.
+        """
+        rows = [self.sample(float(t)) for t in np.asarray(times, dtype=float)]
+        return (np.array([r.x_r for r in rows]).reshape(-1, 3),
+                np.array([r.x_r_dot for r in rows]).reshape(-1, 3),
+                np.array([r.x_r_ddot for r in rows]).reshape(-1, 3))
+
     @property
     def duration(self) -> float:
         """Time [s] up to which the reference is defined (inf for analytic shapes)."""
@@ -61,12 +71,13 @@ class RampedPhase:
     rate: float
     ramp_time: float
 
-    def __call__(self, t: float) -> tuple[float, float, float, float]:
-        """Return ``theta, theta_dot, theta_ddot, theta_dddot`` at ``t`` [s]."""
+    def __call__(self, t):
+        """Return ``theta, theta_dot, theta_ddot, theta_dddot`` at ``t`` [s] (float or array)."""
         w, tc = self.rate, self.ramp_time
         if tc <= 0.0:
-            return w * t, w, 0.0, 0.0
-        ex = math.exp(-t / tc)
+            zero = 0.0 * t
+            return w * t, w + zero, zero, zero
+        ex = np.exp(-t / tc)
         return w * (t - tc * (1.0 - ex)), w * (1.0 - ex), w / tc * ex, -w / tc**2 * ex
 
 
@@ -78,29 +89,35 @@ class _CurveReference(Reference):
         self.phase = phase
 
     @abc.abstractmethod
-    def _curve(self, theta: float) -> tuple[np.ndarray, ...]:
-        """Return ``p, p', p'', p'''`` (each shape (2,)) relative to the origin."""
+    def _curve(self, theta: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Return ``p`` and its first three derivatives in ``theta``, each (2, N)."""
 
-    def sample(self, t: float) -> ReferenceSample:
-        th, th1, th2, th3 = self.phase(t)
+    def _heading(self, theta: np.ndarray, d1: np.ndarray) -> np.ndarray:
+        return np.arctan2(d1[1], d1[0])
+
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Vectorised :meth:`sample` (chain rule on the curve, tangent heading)."""
+        t = np.asarray(times, dtype=float).reshape(-1)
+        th, th1, th2, _ = self.phase(t)
         p, d1, d2, d3 = self._curve(th)
-        # chain rule for the position
         vel = d1 * th1
         acc = d2 * th1**2 + d1 * th2
         # heading along the tangent; k = dpsi/dtheta = (x'y'' - y'x'') / |p'|^2
-        n2 = d1 @ d1
+        n2 = d1[0] ** 2 + d1[1] ** 2
         cross = d1[0] * d2[1] - d1[1] * d2[0]
         k = cross / n2
-        dk = ((d1[0] * d3[1] - d1[1] * d3[0]) * n2 - cross * 2.0 * (d1 @ d2)) / n2**2
-        psi = self._heading(th, d1)
-        return ReferenceSample(
-            x_r=np.array([self.origin[0] + p[0], self.origin[1] + p[1], psi]),
-            x_r_dot=np.array([vel[0], vel[1], k * th1]),
-            x_r_ddot=np.array([acc[0], acc[1], k * th2 + dk * th1**2]),
-        )
+        dk = ((d1[0] * d3[1] - d1[1] * d3[0]) * n2
+              - cross * 2.0 * (d1[0] * d2[0] + d1[1] * d2[1])) / n2**2
+        psi = self._heading(th, d1) + 0.0 * t
+        x_r = np.column_stack([self.origin[0] + p[0], self.origin[1] + p[1], psi])
+        x_r_dot = np.column_stack([vel[0], vel[1], k * th1])
+        x_r_ddot = np.column_stack([acc[0], acc[1], k * th2 + dk * th1**2])
+        return x_r, x_r_dot, x_r_ddot
 
-    def _heading(self, theta: float, d1: np.ndarray) -> float:
-        return math.atan2(d1[1], d1[0])
+    def sample(self, t: float) -> ReferenceSample:
+        """Pose, rate and acceleration at ``t`` [s] (one row of :meth:`sample_many`)."""
+        x_r, x_r_dot, x_r_ddot = self.sample_many(np.array([t]))
+        return ReferenceSample(x_r[0], x_r_dot[0], x_r_ddot[0])
 
 
 class Circle(_CurveReference):
@@ -119,7 +136,7 @@ class Circle(_CurveReference):
         self.radius = radius
 
     def _curve(self, theta):
-        r, c, s = self.radius, math.cos(theta), math.sin(theta)
+        r, c, s = self.radius, np.cos(theta), np.sin(theta)
         return (np.array([r * s, r * (1.0 - c)]), np.array([r * c, r * s]),
                 np.array([-r * s, r * c]), np.array([-r * c, -r * s]))
 
@@ -137,8 +154,10 @@ class StraightLine(_CurveReference):
         self.heading = heading
 
     def _curve(self, theta):
-        zero = np.zeros(2)
-        return self.direction * theta, self.direction.copy(), zero, zero
+        theta = np.asarray(theta, dtype=float)
+        zero = np.zeros((2, *theta.shape))
+        d = self.direction[:, None] if theta.ndim else self.direction
+        return d * theta, d * np.ones_like(theta), zero, zero
 
     def _heading(self, theta, d1):
         return self.heading
@@ -163,8 +182,8 @@ class FigureEight(_CurveReference):
 
     def _curve(self, theta):
         a, b = self.a, self.b
-        s, c = math.sin(theta), math.cos(theta)
-        s2, c2 = math.sin(2 * theta), math.cos(2 * theta)
+        s, c = np.sin(theta), np.cos(theta)
+        s2, c2 = np.sin(2 * theta), np.cos(2 * theta)
         return (np.array([-0.5 * b * s2, a * s]), np.array([-b * c2, a * c]),
                 np.array([2.0 * b * s2, -a * s]), np.array([4.0 * b * c2, -a * c]))
 
@@ -203,8 +222,7 @@ def sample_poses(reference: Reference, t0: float, t1: float, period: float
         raise ValueError("need period > 0 and t1 >= t0")
     n = int(math.floor((t1 - t0) / period + 1e-9)) + 1
     stamps = t0 + period * np.arange(n)
-    poses = np.array([reference.sample(float(t)).x_r for t in stamps])
-    return stamps, poses
+    return stamps, reference.sample_many(stamps)[0]
 
 
 class SampledReference(Reference):
@@ -246,6 +264,14 @@ class SampledReference(Reference):
     def covers(self, t: float) -> bool:
         """True when ``t`` lies within the stamped interval."""
         return self.start <= t <= self.end
+
+    def sample_many(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Vectorised :meth:`sample` (held at rest outside the stamped interval)."""
+        t = np.asarray(times, dtype=float).reshape(-1)
+        tc = np.clip(t, self.start, self.end)
+        inside = (tc == t)[:, None]
+        return (self._spline(tc), np.where(inside, self._d1(tc), 0.0),
+                np.where(inside, self._d2(tc), 0.0))
 
     def sample(self, t: float) -> ReferenceSample:
         """Spline value and derivatives at ``t``, clamped to the stamped interval."""

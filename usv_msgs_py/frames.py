@@ -72,6 +72,8 @@ def ned_heading_to_enu_yaw(psi: float | np.ndarray) -> float | np.ndarray:
     Returns:
         Yaw [rad], counter-clockwise from east, ``pi/2 - psi`` wrapped to ``(-pi, pi]``.
     """
+    if type(psi) is float:
+        return wrap_angle(_HALF_PI - psi)
     return wrap_angle(_HALF_PI - np.asarray(psi, dtype=float))
 
 
@@ -84,6 +86,8 @@ def enu_yaw_to_ned_heading(yaw: float | np.ndarray) -> float | np.ndarray:
     Returns:
         Heading [rad], clockwise from north, ``pi/2 - yaw`` wrapped to ``(-pi, pi]``.
     """
+    if type(yaw) is float:
+        return wrap_angle(_HALF_PI - yaw)
     return wrap_angle(_HALF_PI - np.asarray(yaw, dtype=float))
 
 
@@ -101,6 +105,8 @@ def ned_pose_to_enu(eta: Any) -> np.ndarray:
         ValueError: if the last dimension is not 3.
     """
     eta = _as_vec3(eta, "eta")
+    if eta.ndim == 1:  # one pose: scalar arithmetic
+        return np.array([eta[1], eta[0], ned_heading_to_enu_yaw(float(eta[2]))])
     out = np.empty_like(eta)
     out[..., 0] = eta[..., 1]
     out[..., 1] = eta[..., 0]
@@ -122,6 +128,8 @@ def enu_pose_to_ned(pose: Any) -> np.ndarray:
         ValueError: if the last dimension is not 3.
     """
     pose = _as_vec3(pose, "pose")
+    if pose.ndim == 1:  # one pose: scalar arithmetic
+        return np.array([pose[1], pose[0], enu_yaw_to_ned_heading(float(pose[2]))])
     out = np.empty_like(pose)
     out[..., 0] = pose[..., 1]
     out[..., 1] = pose[..., 0]

@@ -25,8 +25,18 @@ def skew_yaw(r: float) -> np.ndarray:
     return np.array([[0.0, -r, 0.0], [r, 0.0, 0.0], [0.0, 0.0, 0.0]])
 
 
+_TWO_PI = 2.0 * math.pi
+
+
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle [rad] to the half-open interval ``(-pi, pi]`` (exact for small angles)."""
+    if type(angle) is float:  # scalar fast path, the same operations as below
+        w = angle - _TWO_PI * round(angle / _TWO_PI)
+        if w <= -math.pi:
+            w += _TWO_PI
+        elif w > math.pi:
+            w -= _TWO_PI
+        return w
     a = np.asarray(angle, dtype=float)
     wrapped = a - 2.0 * np.pi * np.round(a / (2.0 * np.pi))
     wrapped = np.where(wrapped <= -np.pi, wrapped + 2.0 * np.pi, wrapped)
