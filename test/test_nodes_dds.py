@@ -285,3 +285,28 @@ def test_runtime_gain_changes_are_validated(tmp_path: Path) -> None:
         assert get_gain("ftfosmc.alpha_s") == pytest.approx(0.3)
         read_only = set_gain("rate_hz", 50.0)
         assert not read_only.successful
+
+
+def test_odometry_trigger_answers_each_state_once(tmp_path: Path) -> None:
+    DiagnosticArray, Wrench, _, Odometry, Path_ = _msgs()
+    COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS, PATH_QOS = _qos()
+    env = ros_env(35, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        ctl = start("controller", node_command(
+            CONTROLLER, "-p", "trigger:=odometry", "-p", "diagnostics_period_s:=0.1"))
+        cmds = p.record(Wrench, "cmd_wrench", COMMAND_QOS)
+        diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_QOS)
+        path_pub = p.node.create_publisher(Path_, "reference_path", PATH_QOS)
+        p.spin_until(lambda: odom_pub.get_subscription_count() > 0
+                     and path_pub.get_subscription_count() > 0, 20, "the controller", [ctl])
+        path_pub.publish(_path(p, 0.0, 10.0))
+        p.spin_until(lambda: "reference path" in ctl.text(), 10, "the path", [ctl])
+        for k, repeats in enumerate((3, 1, 2)):  # states 0, 1 ms, 2 ms, some sent again
+            for _ in range(repeats):
+                odom_pub.publish(_odom(p, k * 1e-3, (0.05, 0.0, 0.0)))
+                p.spin_for(0.05)
+        p.spin_until(lambda: int(diagnostics_values(diags, "usv_controller").get(
+            "duplicate_odometry", 0)) == 3, 5, "three duplicates counted", [ctl])
+        assert len(cmds) == 3  # one command per distinct state
+        assert int(diagnostics_values(diags, "usv_controller")["steps"]) == 3

@@ -25,6 +25,7 @@ from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 
+from usv_control.bagio import jazzy_typestore
 from usv_control.controllers import controller_config, make_controller
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import build, specs_of
@@ -77,15 +78,21 @@ class ControllerNode(Node):
         self._est_pub = analysis_publisher(self, Vector3Stamped, "controller/uncertainty_estimate",
                                               ANALYSIS_QOS)
         self._diag_pub = analysis_publisher(self, DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.create_subscription(Odometry, "odom", self._on_odometry, ODOMETRY_QOS)
+        # raw CDR, decoded by rosbags' deserializer: about 3x faster than rclpy's conversion
+        # of the Odometry covariances into Python objects, on every control step
+        self._decode = jazzy_typestore().deserialize_cdr
+        self.create_subscription(Odometry, "odom", self._on_odometry_cdr, ODOMETRY_QOS,
+                                 raw=True)
         self.create_subscription(Path, "reference_path", self._on_path, PATH_QOS)
         self._state = None          # (eta, nu, stamp_s) of the last valid odometry
         self._state_time = None     # node time [s] when it arrived
         self._reference: SampledReference | None = None
         self._last_stamp = None
         self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
-                         "stale_odometry": 0, "invalid_path": 0, "ended_path": 0,
-                         "overruns": 0, "resets": 0, "non_finite_commands": 0}
+                         "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
+                         "ended_path": 0, "overruns": 0, "resets": 0,
+                         "non_finite_commands": 0}
+        self._answered_stamp = None  # odometry trigger: stamp of the last state answered
         self._status = ("starting", DiagnosticStatus.WARN)
         self._step_cost = 0.0
         self._ready = False  # subscriber start gate passed
@@ -113,25 +120,43 @@ class ControllerNode(Node):
     def _now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _on_odometry_cdr(self, data: bytes) -> None:
+        try:
+            msg = self._decode(data, "nav_msgs/msg/Odometry")
+        except Exception as exc:  # a malformed sample must not stop the node
+            self.counters["invalid_odometry"] += 1
+            self.get_logger().warn(f"ignoring odometry: undecodable CDR ({exc})",
+                                   throttle_duration_sec=2.0)
+            return
+        self._on_odometry(msg)
+
     def _on_odometry(self, msg: Odometry) -> None:
+        odometry_trigger = self.config.trigger is Trigger.ODOMETRY
         try:
             eta, nu, stamp = state_from_odometry(msg, self.config.world_frame,
                                                  self.config.body_frame)
         except InvalidMessage as exc:
             self.counters["invalid_odometry"] += 1
             self.get_logger().warn(f"ignoring odometry: {exc}", throttle_duration_sec=2.0)
-        else:
-            last = self._last_stamp
-            if last is not None and (stamp < last or stamp - last > self.config.input_timeout_s):
-                self._law.reset()  # time went back or a long gap: start afresh
-                self.counters["resets"] += 1
-                self.get_logger().info(f"odometry time jumped {last:.3f} s -> {stamp:.3f} s: "
-                                       "controller reset")
-            self._last_stamp = stamp
-            self._state = (eta, nu, stamp)
-            self._state_time = self._now()
-        if self.config.trigger is Trigger.ODOMETRY:
-            self._control(stamp_hint=self._state[2] if self._state else None)
+            if odometry_trigger:
+                self._control()  # no new state: only the input timeout may act
+            return
+        if odometry_trigger and stamp == self._answered_stamp:
+            # the same state again (a lockstep simulator re-publishing while it waits): a
+            # second step would answer it twice and shift the fractional operators' memory
+            self.counters["duplicate_odometry"] += 1
+            return
+        last = self._last_stamp
+        if last is not None and (stamp < last or stamp - last > self.config.input_timeout_s):
+            self._law.reset()  # time went back or a long gap: start afresh
+            self.counters["resets"] += 1
+            self.get_logger().info(f"odometry time jumped {last:.3f} s -> {stamp:.3f} s: "
+                                   "controller reset")
+        self._last_stamp = stamp
+        self._state = (eta, nu, stamp)
+        self._state_time = self._now()
+        if odometry_trigger:
+            self._control(stamp_hint=stamp)
 
     def _on_path(self, msg: Path) -> None:
         try:
@@ -192,6 +217,7 @@ class ControllerNode(Node):
             self.get_logger().warn(f"zero thrust: {problem}", throttle_duration_sec=2.0)
             self.counters["fallback_steps"] += 1
             self._cmd_pub.publish(wrench_from_tau(_ZERO))
+            self._answered_stamp = stamp_hint
             return
         eta, nu, _ = self._state
         ref = self._reference.sample(t)
@@ -207,6 +233,7 @@ class ControllerNode(Node):
             self._status = ("tracking", DiagnosticStatus.OK)
         self.counters["steps"] += 1
         self._cmd_pub.publish(wrench_from_tau(tau))  # first: the vessel waits for it
+        self._answered_stamp = stamp_hint
         if listened(self._stamped_pub):
             self._stamped_pub.publish(wrench_stamped_from_tau(tau, t, self.config.body_frame))
         if (self.counters["steps"] - 1) % self.config.diagnostics_decimation:
