@@ -160,3 +160,26 @@ def test_bringup_stops_its_nodes(tmp_path: Path, how: str) -> None:
         for pid in _node_pids(domain):
             os.kill(pid, signal.SIGKILL)
     assert proc.returncode == (0 if how == "sigint" else -signal.SIGKILL)
+
+
+def test_demo_interrupted_stops_every_run(tmp_path: Path) -> None:
+    import signal
+
+    env = ros_env(36, tmp_path)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "usv_control.cli", "demo", str(SCENARIO), "--out",
+         str(tmp_path / "demo"), "--controllers", "rbf_ftfosmc", "ftfosmc", "--duration",
+         "60", "--domain", "37", "--parallel", "2", "--no-plots"],
+        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    try:
+        _wait_for(lambda: len(_node_pids(37)) == 4 and len(_node_pids(38)) == 4, 60,
+                  "both runs' four nodes")
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=60)
+        _wait_for(lambda: not _node_pids(37) and not _node_pids(38), 30, "the nodes to exit")
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        for pid in _node_pids(37) + _node_pids(38):
+            os.kill(pid, signal.SIGKILL)
+    assert proc.returncode == 130

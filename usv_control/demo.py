@@ -17,6 +17,7 @@ import dataclasses
 import json
 import shutil
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -35,7 +36,7 @@ from usv_control.experiment import write_outputs
 from usv_control.runlog import RunLog
 from usv_control.scenario import Scenario, load_scenario
 
-__all__ = ["DemoSettings", "lockstep_run", "run_demo"]
+__all__ = ["Cancelled", "DemoSettings", "lockstep_run", "run_demo"]
 
 Progress = Callable[[str], None]
 
@@ -66,9 +67,16 @@ class DemoSettings:
     parallel: int = 2
 
 
-def _wait(cond: Callable[[], bool], timeout_s: float, what: str, group: ProcessGroup) -> None:
+class Cancelled(RuntimeError):
+    """The demo was interrupted (SIGINT/SIGTERM): every run stops its nodes."""
+
+
+def _wait(cond: Callable[[], bool], timeout_s: float, what: str, group: ProcessGroup,
+          cancel: threading.Event | None = None) -> None:
     deadline = time.monotonic() + timeout_s
     while not cond():
+        if cancel is not None and cancel.is_set():
+            raise Cancelled(f"interrupted while waiting for {what}")
         group.follow()
         failed = {n: c for n, c in group.exited().items() if c != 0}
         if failed:
@@ -86,7 +94,8 @@ def _tail(text: str, lines: int = 15) -> str:
 
 def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: Path,
                  log_dir: Path, domain: int, settings: DemoSettings = DemoSettings(),
-                 progress: Progress | None = _stderr, namespace: str | None = None) -> dict:
+                 progress: Progress | None = _stderr, namespace: str | None = None,
+                 cancel: threading.Event | None = None) -> dict:
     """Run one controller in lockstep over DDS and record the bag.
 
     Returns:
@@ -126,12 +135,13 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
         topics = "[" + ", ".join(f"'{t}'" for t in STACK_TOPICS) + "]"
         group.start(NodeSpec("usv_recorder", overrides={
             "output": str(bag), "topics": topics, **common}, namespace=namespace))
-        _wait(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag", group)
+        _wait(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag", group,
+              cancel)
         for spec in nodes:
             group.start(spec)
         timeout = duration * settings.timeout_factor + 60.0
         _wait(lambda: group.returncode("usv_simulator") is not None, timeout,
-              f"the simulation of {controller} to finish", group)
+              f"the simulation of {controller} to finish", group, cancel)
         sim_code = group.returncode("usv_simulator")
         if sim_code != 0:
             raise NodeDied(f"usv_simulator exited with code {sim_code}:\n"
@@ -181,14 +191,22 @@ def run_demo(scenario_file: str | Path, out_dir: str | Path,
             progress(f"run {i + 1}/{len(names)}: {name} in lockstep over DDS "
                      f"(ROS_DOMAIN_ID {settings.domain + i}) -> {bag}")
         info = lockstep_run(scenario_file, scenario, name, bag, out / "logs" / name,
-                            settings.domain + i, settings, progress)
+                            settings.domain + i, settings, progress, cancel=cancel)
         if progress is not None:
             progress(f"  [{name}] {scenario.experiment.duration_s:g} s simulated in "
                      f"{info['wall_time_s']:.1f} s ({info['real_time_factor']:.2f}x real time)")
         return info
 
-    with ThreadPoolExecutor(max_workers=max(1, settings.parallel)) as pool:
-        infos = list(pool.map(one, range(len(names))))
+    cancel = threading.Event()
+    pool = ThreadPoolExecutor(max_workers=max(1, settings.parallel))
+    try:
+        futures = [pool.submit(one, i) for i in range(len(names))]
+        infos = [f.result() for f in futures]
+    except BaseException:  # Ctrl-C, SIGTERM or a failed run: stop every run's nodes
+        cancel.set()
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
     runs = dict(zip(names, infos))
     logs: list[RunLog] = []
     for name, info in runs.items():
