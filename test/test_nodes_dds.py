@@ -310,3 +310,25 @@ def test_odometry_trigger_answers_each_state_once(tmp_path: Path) -> None:
             "duplicate_odometry", 0)) == 3, 5, "three duplicates counted", [ctl])
         assert len(cmds) == 3  # one command per distinct state
         assert int(diagnostics_values(diags, "usv_controller")["steps"]) == 3
+
+
+def test_realtime_configuration_tracks(tmp_path: Path) -> None:
+    from geometry_msgs.msg import Vector3Stamped
+
+    from usv_msgs_py.qos import ANALYSIS_QOS
+
+    env = ros_env(39, tmp_path)
+    cfg = REPO / "config" / "realtime.yaml"
+    with processes(env, tmp_path) as start, probe(env) as p:
+        nodes = [start(n, node_command(m, params_file=cfg)) for n, m in (
+            ("trajectory", TRAJECTORY), ("controller", CONTROLLER), ("simulator", SIMULATOR))]
+        errors = p.record(Vector3Stamped, "controller/tracking_error", ANALYSIS_QOS)
+        p.spin_until(lambda: len(errors) > 600, 30, "6 s of realtime control", nodes)
+
+    def planar(m) -> float:
+        return math.hypot(m.vector.x, m.vector.y)
+
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in errors])
+    assert np.median(np.diff(stamps)) == pytest.approx(0.01, rel=0.05)  # 100 Hz
+    assert planar(errors[0]) > 0.1  # starts off the path (origin 0.1, 0.1)
+    assert max(planar(m) for m in errors[-100:]) < 0.01  # and converges within ~5 s

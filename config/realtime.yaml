@@ -1,0 +1,27 @@
+# Realtime operation, as on a robot computer: 100 Hz odometry, the controller stepping on
+# each odometry message (lowest latency, see bench/bench_dds.py), a figure-eight reference
+# re-published as a rolling window. Gains not listed here are Table 3's (the defaults); the
+# paper's full parameter set is config/scenarios/paper.yaml.
+#   usv bringup config/realtime.yaml            (here)
+#   ros2 launch usv_control usv_stack.launch.py scenario:=<share>/config/realtime.yaml
+usv_simulator:
+  ros__parameters:
+    mode: realtime
+    odom_rate_hz: 100.0
+    step_s: 0.001
+    watchdog_s: 0.5
+
+usv_controller:
+  ros__parameters:
+    controller: rbf_ftfosmc
+    rate_hz: 100.0                    # the control period of the fractional operators
+    trigger: odometry
+    input_timeout_s: 0.3
+    diagnostics_period_s: 1.0
+
+usv_trajectory:
+  ros__parameters:
+    shape: figure_eight
+    origin_ned: [0.1, 0.1]
+    horizon_s: 120.0
+    republish_period_s: 10.0
