@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 import subprocess
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -59,20 +60,29 @@ def _tau(w) -> np.ndarray:
 # --------------------------------------------------------------------- controller inputs
 
 
-def test_controller_guards_its_inputs(tmp_path: Path) -> None:
+@contextmanager
+def controller_harness(domain: int, tmp_path: Path, *params: str):
+    """A controller process and a probe wired to it: ``(probe, ctl, cmds, diags, odom_pub,
+    path_pub)``, with the controller subscribed to both publishers."""
     DiagnosticArray, Wrench, _, Odometry, Path_ = _msgs()
     COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS, PATH_QOS = _qos()
-    env = ros_env(24, tmp_path)
+    env = ros_env(domain, tmp_path)
     with processes(env, tmp_path) as start, probe(env) as p:
-        ctl = start("controller", node_command(
-            CONTROLLER, "-p", "rate_hz:=50.0", "-p", "input_timeout_s:=0.3",
-            "-p", "diagnostics_period_s:=0.1"))
+        ctl = start("controller", node_command(CONTROLLER, *params))
         cmds = p.record(Wrench, "cmd_wrench", COMMAND_QOS)
         diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_QOS)
         path_pub = p.node.create_publisher(Path_, "reference_path", PATH_QOS)
         p.spin_until(lambda: odom_pub.get_subscription_count() > 0
                      and path_pub.get_subscription_count() > 0, 20, "the controller", [ctl])
+        yield p, ctl, cmds, diags, odom_pub, path_pub
+
+
+def test_controller_guards_its_inputs(tmp_path: Path) -> None:
+    _, _, _, _, Path_ = _msgs()
+    with controller_harness(24, tmp_path, "-p", "rate_hz:=50.0", "-p", "input_timeout_s:=0.3",
+                            "-p", "diagnostics_period_s:=0.1") as harness:
+        p, ctl, cmds, diags, odom_pub, path_pub = harness
 
         def counters() -> dict:
             return diagnostics_values(diags, "usv_controller")
@@ -288,18 +298,9 @@ def test_runtime_gain_changes_are_validated(tmp_path: Path) -> None:
 
 
 def test_odometry_trigger_answers_each_state_once(tmp_path: Path) -> None:
-    DiagnosticArray, Wrench, _, Odometry, Path_ = _msgs()
-    COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS, PATH_QOS = _qos()
-    env = ros_env(35, tmp_path)
-    with processes(env, tmp_path) as start, probe(env) as p:
-        ctl = start("controller", node_command(
-            CONTROLLER, "-p", "trigger:=odometry", "-p", "diagnostics_period_s:=0.1"))
-        cmds = p.record(Wrench, "cmd_wrench", COMMAND_QOS)
-        diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_QOS)
-        path_pub = p.node.create_publisher(Path_, "reference_path", PATH_QOS)
-        p.spin_until(lambda: odom_pub.get_subscription_count() > 0
-                     and path_pub.get_subscription_count() > 0, 20, "the controller", [ctl])
+    with controller_harness(35, tmp_path, "-p", "trigger:=odometry",
+                            "-p", "diagnostics_period_s:=0.1") as harness:
+        p, ctl, cmds, diags, odom_pub, path_pub = harness
         path_pub.publish(_path(p, 0.0, 10.0))
         p.spin_until(lambda: "reference path" in ctl.text(), 10, "the path", [ctl])
         for k, repeats in enumerate((3, 1, 2)):  # states 0, 1 ms, 2 ms, some sent again
