@@ -31,6 +31,8 @@ _TWO_PI = 2.0 * math.pi
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle [rad] to the half-open interval ``(-pi, pi]`` (exact for small angles)."""
     if type(angle) is float:  # scalar fast path, the same operations as below
+        if not math.isfinite(angle):
+            return math.nan
         w = angle - _TWO_PI * round(angle / _TWO_PI)
         if w <= -math.pi:
             w += _TWO_PI

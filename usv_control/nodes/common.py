@@ -129,6 +129,13 @@ def _declare_error(exc: Exception) -> str:
     return text
 
 
+def _node_section(value: Any) -> bool:
+    """A node's section (``ros__parameters``), or namespaces nesting only such sections."""
+    if not isinstance(value, dict) or not value:
+        return False
+    return "ros__parameters" in value or all(_node_section(v) for v in value.values())
+
+
 def _params_file_problem(args: Sequence[str]) -> str | None:
     """Say which ``--params-file`` cannot be read or parsed, and why (None: all look fine)."""
     files = [args[i + 1] for i, a in enumerate(args[:-1]) if a == "--params-file"]
@@ -144,8 +151,8 @@ def _params_file_problem(args: Sequence[str]) -> str | None:
             return f"parameter file {name} is not valid YAML{where}"
         except OSError as exc:
             return f"parameter file {name} cannot be read: {exc.strerror}"
-        if not isinstance(content, dict) or not all(
-                isinstance(v, dict) and "ros__parameters" in v for v in content.values()):
+        if not isinstance(content, dict) or not content or not all(
+                _node_section(v) for v in content.values()):
             return (f"parameter file {name} is not in the 'node_name: ros__parameters: ...' "
                     "layout")
     return None

@@ -200,7 +200,7 @@ class ControllerNode(Node):
         if self._cmd_pub.get_subscription_count() < cfg.min_command_subscribers:
             return False
         return all(p.get_subscription_count() >= cfg.min_diagnostics_subscribers
-                   for p in (self._err_pub, self._surf_pub, self._est_pub))
+                   for p in (self._stamped_pub, self._err_pub, self._surf_pub, self._est_pub))
 
     def _control(self, stamp_hint: float | None = None) -> None:
         t = stamp_hint if stamp_hint is not None else self._now()

@@ -106,8 +106,8 @@ class SimulatorNode(Node):
             f"{node.mode.value} simulation of CyberShip II ({plant.parameter_set}), "
             f"odometry at {node.odom_rate_hz:g} Hz, step {plant.step_s:g} s, watchdog "
             f"{node.watchdog_s:g} s{', publishing /clock' if self.owns_clock else ''}")
-        if self._ready:
-            self._publish_state()
+        # the first state goes out on the first timer tick (realtime) or once the
+        # subscribers are there (lockstep)
 
     # ----------------------------------------------------------------- time and state
 
@@ -229,10 +229,12 @@ class SimulatorNode(Node):
         if self.done:
             return
         now = self._wall_now()
-        if self._pace_origin is None:
-            self._pace_origin = now - self.sim.t - self.period
+        if self._pace_origin is None:  # first tick: the initial state, stamped now
+            self._pace_origin = now - self.sim.t
             if not self.owns_clock:
-                self._start_time = self._ros_now() - self.sim.t - self.period
+                self._start_time = self._ros_now() - self.sim.t
+            self._publish_state()
+            return
         periods = int((now - self._pace_origin - self.sim.t) / self.period + 1e-6)
         if periods < 1:
             return
