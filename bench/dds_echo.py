@@ -10,7 +10,6 @@ maths. The caller sets ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and ``ROS_DOM
 from __future__ import annotations
 
 import json
-import os
 import sys
 import time
 
@@ -64,12 +63,7 @@ def main() -> int:
     rclpy.init()
     role = sys.argv[1]
     node = Echo() if role == "echo" else Ping(int(sys.argv[2]))
-    if os.environ.get("USV_EXECUTOR", "single_threaded") == "events":
-        from rclpy.experimental import EventsExecutor
-
-        ex = EventsExecutor()
-    else:
-        ex = SingleThreadedExecutor()
+    ex = SingleThreadedExecutor()  # as the nodes use
     ex.add_node(node)
     try:
         if role == "echo":
