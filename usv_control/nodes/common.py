@@ -163,8 +163,7 @@ def _short(exc: Exception) -> str:
     return text[-1] if text else type(exc).__name__
 
 
-def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None,
-             executor_factory: Callable[[], Any] | None = None) -> int:
+def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
     """Standard node ``main``: init, spin, clean shutdown; one-line errors, exit codes.
 
     Returns 0 on a clean stop (SIGINT/SIGTERM), 2 on a configuration error.
@@ -183,7 +182,7 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None,
     code = 0
     try:
         node = factory()
-        executor = (executor_factory or _default_executor)()
+        executor = rclpy.executors.SingleThreadedExecutor()  # callbacks run one at a time
         executor.add_node(node)
         executor.spin()
     except ParamError as exc:
@@ -195,17 +194,9 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None,
         code = exc.code if isinstance(exc.code, int) else 1
     finally:
         if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
             node.destroy_node()
         rclpy.try_shutdown()
     return code
-
-
-def _default_executor():
-    """The single-threaded executor: every callback of a node runs in order, one at a time."""
-    return rclpy.executors.SingleThreadedExecutor()
 
 
 def listened(publisher: Any) -> bool:

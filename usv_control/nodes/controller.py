@@ -85,7 +85,6 @@ class ControllerNode(Node):
                                  raw=True)
         self.create_subscription(Path, "reference_path", self._on_path, PATH_QOS)
         self._state = None          # (eta, nu, stamp_s) of the last valid odometry
-        self._state_time = None     # node time [s] when it arrived
         self._reference: SampledReference | None = None
         self._last_stamp = None
         self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
@@ -154,7 +153,6 @@ class ControllerNode(Node):
                                    "controller reset")
         self._last_stamp = stamp
         self._state = (eta, nu, stamp)
-        self._state_time = self._now()
         if odometry_trigger:
             self._control(stamp_hint=stamp)
 
@@ -183,7 +181,7 @@ class ControllerNode(Node):
         """None when state and reference are usable at time ``t``, else the reason."""
         if self._state is None:
             return "no valid odometry yet"
-        if self._state_time is not None and t - self._state[2] > self.config.input_timeout_s:
+        if t - self._state[2] > self.config.input_timeout_s:
             self.counters["stale_odometry"] += 1
             return f"odometry is {t - self._state[2]:.2f} s old"
         if self._reference is None:

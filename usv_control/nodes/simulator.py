@@ -88,14 +88,14 @@ class SimulatorNode(Node):
         self._last_command_wall = None  # wall time [s] of the last valid command
         self._awaiting = False          # lockstep: a state is out, its command not yet in
         self._published_wall = 0.0
-        self._ready = not self.lockstep  # lockstep: subscriber gates not yet checked
+        self._ready = False             # lockstep: the subscriber start gate passed
         self._next_progress = node.progress_period_s
         self._wall_start = time.monotonic()
         self.commands = 0
         self.rejected = 0
         self.watchdog_trips = 0
         self.done = False
-        self._start_time = self._ros_now() if not self.owns_clock else 0.0
+        self._start_time = 0.0  # stamp of simulated t = 0 (realtime: set on the first tick)
         self._final = False  # lockstep: the final state is out
         self._pace_origin: float | None = None  # realtime: wall time of simulated t = 0
         if self.lockstep:
@@ -179,7 +179,6 @@ class SimulatorNode(Node):
 
     def _finish(self, code: int = 0) -> None:
         self.done = True
-        self.exit_code = code
         wall = max(self._wall_now() - self._wall_start, 1e-9)
         self.get_logger().info(
             f"simulation ended at t = {self.sim.t:.3f} s: {self.commands} commands, "
