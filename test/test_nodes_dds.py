@@ -314,16 +314,22 @@ def test_odometry_trigger_answers_each_state_once(tmp_path: Path) -> None:
 
 
 def test_realtime_configuration_tracks(tmp_path: Path) -> None:
-    from geometry_msgs.msg import Vector3Stamped
+    from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
     from usv_msgs_py.qos import ANALYSIS_QOS
 
     env = ros_env(39, tmp_path)
     cfg = REPO / "config" / "realtime.yaml"
     with processes(env, tmp_path) as start, probe(env) as p:
-        nodes = [start(n, node_command(m, params_file=cfg)) for n, m in (
-            ("trajectory", TRAJECTORY), ("controller", CONTROLLER), ("simulator", SIMULATOR))]
         errors = p.record(Vector3Stamped, "controller/tracking_error", ANALYSIS_QOS)
+        for topic in ("sliding_surface", "uncertainty_estimate"):
+            p.record(Vector3Stamped, f"controller/{topic}", ANALYSIS_QOS)
+        p.record(WrenchStamped, "controller/command", ANALYSIS_QOS)
+        # the controller's first command waits for these subscriptions: no sample is missed
+        gate = ("-p", "min_diagnostics_subscribers:=1")
+        nodes = [start(n, node_command(m, *(gate if m == CONTROLLER else ()), params_file=cfg))
+                 for n, m in (("trajectory", TRAJECTORY), ("controller", CONTROLLER),
+                              ("simulator", SIMULATOR))]
         p.spin_until(lambda: len(errors) > 600, 30, "6 s of realtime control", nodes)
 
     def planar(m) -> float:
