@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 __all__ = ["DEFAULT_DOMAIN", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES", "STACK_TOPICS",
-           "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory", "ros_environment",
-           "run_bringup"]
+           "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory", "lockstep_overrides",
+           "ros_environment", "run_bringup"]
 
 #: Python module of each node (the console scripts call their ``main``).
 NODE_MODULES = {
@@ -46,6 +46,22 @@ RECORDED_LOCKSTEP_GATES = {
     "usv_simulator": {"min_odom_subscribers": "2", "min_ground_truth_subscribers": "1"},
     "usv_controller": {"min_command_subscribers": "2", "min_diagnostics_subscribers": "1"},
 }
+def lockstep_overrides(rate_hz: float, recorded: bool) -> dict[str, dict[str, str]]:
+    """Per-node parameter overrides of a deterministic lockstep run.
+
+    The simulator advances one control period per command, the controller steps on each
+    odometry message (its stamps are the clock), the reference starts at t = 0; with
+    ``recorded`` the start gates of :data:`RECORDED_LOCKSTEP_GATES` are added.
+    """
+    out = {"usv_trajectory": {"start_at_now": "false", "start_time_s": "0.0"},
+           "usv_controller": {"trigger": "odometry"},
+           "usv_simulator": {"mode": "lockstep", "odom_rate_hz": repr(float(rate_hz))}}
+    if recorded:
+        for node, gates in RECORDED_LOCKSTEP_GATES.items():
+            out[node].update(gates)
+    return out
+
+
 #: Domain of ``usv bringup`` when neither ``--domain`` nor ``ROS_DOMAIN_ID`` is given.
 DEFAULT_DOMAIN = 42
 
@@ -271,23 +287,17 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
         domain = int(os.environ.get("ROS_DOMAIN_ID", DEFAULT_DOMAIN))
     log_dir = Path(log_dir or "runs/bringup_logs")
     env = ros_environment(domain, localhost, log_dir / "ros")
-    sim: dict[str, str] = {}
-    if mode is not None:
-        sim["mode"] = mode
-    if duration_s is not None:
-        sim["stop_after_s"] = repr(float(duration_s))
-    lockstep = mode == "lockstep"
-    if lockstep:  # one simulator period per control period
+    overrides: dict[str, dict[str, str]] = {n: {} for n in
+                                            ("usv_trajectory", "usv_controller", "usv_simulator")}
+    if mode == "lockstep":
         from usv_control.scenario import load_scenario
 
-        sim["odom_rate_hz"] = repr(float(load_scenario(scenario).controller_node.rate_hz))
-    # lockstep: the controller runs on odometry stamps and the reference starts at t = 0
-    ctl = {"trigger": "odometry"} if lockstep else {}
-    traj = {"start_at_now": "false", "start_time_s": "0.0"} if lockstep else {}
-    if lockstep and record is not None:
-        ctl.update(RECORDED_LOCKSTEP_GATES["usv_controller"])
-        sim.update(RECORDED_LOCKSTEP_GATES["usv_simulator"])
-    specs = [("usv_trajectory", traj), ("usv_controller", ctl), ("usv_simulator", sim)]
+        rate = load_scenario(scenario).controller_node.rate_hz
+        overrides = lockstep_overrides(rate, recorded=record is not None)
+    elif mode is not None:
+        overrides["usv_simulator"]["mode"] = mode
+    if duration_s is not None:
+        overrides["usv_simulator"]["stop_after_s"] = repr(float(duration_s))
     say = echo or (lambda _line: None)
     say(f"usv bringup: ROS_DOMAIN_ID={domain}, discovery "
         f"{'localhost only' if localhost else 'subnet'}, logs in {log_dir}")
@@ -296,8 +306,8 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
             group.start(NodeSpec("usv_recorder", overrides={
                 "output": str(record)},
                 namespace=namespace))
-        for node, overrides in specs:
-            group.start(NodeSpec(node, scenario, overrides, namespace))
+        for node, params in overrides.items():
+            group.start(NodeSpec(node, scenario, params, namespace))
         while True:
             if signals:
                 say("usv bringup: stopping (signal)")

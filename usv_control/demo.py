@@ -25,11 +25,11 @@ from pathlib import Path
 
 from usv_control.baglog import runlog_from_bag
 from usv_control.bringup import (
-    RECORDED_LOCKSTEP_GATES,
     STACK_TOPICS,
     NodeDied,
     NodeSpec,
     ProcessGroup,
+    lockstep_overrides,
     ros_environment,
 )
 from usv_control.experiment import write_outputs
@@ -115,21 +115,16 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
             if line.startswith("[usv_simulator]") or "ERROR" in line or "FATAL" in line:
                 progress(f"  [{controller}] {line.split('] ', 1)[-1]}")
     common = {"use_sim_time": "false"}  # lockstep runs on odometry stamps, no /clock needed
-    nodes = [
-        NodeSpec("usv_trajectory", scenario_file, {
-            **common, "start_at_now": "false", "start_time_s": "0.0",
-            "horizon_s": repr(float(horizon))}, namespace),
-        NodeSpec("usv_controller", scenario_file, {
-            **common, "controller": controller, "trigger": "odometry",
-            **RECORDED_LOCKSTEP_GATES["usv_controller"],
-            "diagnostics_decimation": str(settings.diagnostics_decimation)}, namespace),
-        NodeSpec("usv_simulator", scenario_file, {
-            "mode": "lockstep", "odom_rate_hz": repr(float(rate)),
-            "stop_after_s": repr(float(duration)), "watchdog_s": repr(settings.watchdog_s),
-            **RECORDED_LOCKSTEP_GATES["usv_simulator"],
-            "ground_truth_decimation": str(settings.ground_truth_decimation),
-            "progress_period_s": repr(max(duration / 10.0, 0.1))}, namespace),
-    ]
+    params = lockstep_overrides(rate, recorded=True)
+    params["usv_trajectory"].update(common, horizon_s=repr(float(horizon)))
+    params["usv_controller"].update(
+        common, controller=controller,
+        diagnostics_decimation=str(settings.diagnostics_decimation))
+    params["usv_simulator"].update(
+        stop_after_s=repr(float(duration)), watchdog_s=repr(settings.watchdog_s),
+        ground_truth_decimation=str(settings.ground_truth_decimation),
+        progress_period_s=repr(max(duration / 10.0, 0.1)))
+    nodes = [NodeSpec(node, scenario_file, p, namespace) for node, p in params.items()]
     start = time.perf_counter()
     with ProcessGroup(env, log_dir, echo) as group:
         topics = "[" + ", ".join(f"'{t}'" for t in STACK_TOPICS) + "]"
