@@ -15,9 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from usv_control.bagio import jazzy_typestore, scan_mcap
+from usv_control.bagio import BagError, jazzy_typestore, locate_mcap, metadata_topics, scan_mcap
 
 __all__ = ["BagError", "BagSummary", "TopicStats", "format_summary", "open_bag_file",
            "summarize_bag"]
@@ -28,10 +27,6 @@ GAP_FACTOR = 3.0
 #: A header-stamp step larger than this many typical steps means missing messages (stamps of
 #: a periodic stream are regular: one missing message doubles the step).
 STAMP_GAP_FACTOR = 1.5
-
-
-class BagError(ValueError):
-    """Not a bag, or not readable (the message says why)."""
 
 
 @dataclass
@@ -96,18 +91,7 @@ def open_bag_file(path: str | Path) -> tuple[Path, Path]:
     Raises:
         BagError: Missing path, no or several ``.mcap`` files, or not an MCAP file.
     """
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f"{path}: no such bag (folder or .mcap file)")
-    if path.is_dir():
-        files = sorted(path.glob("*.mcap"))
-        if not files:
-            raise BagError(f"{path}: no .mcap file in this folder (only MCAP storage is read)")
-        if len(files) > 1:
-            raise BagError(f"{path}: {len(files)} .mcap files (split bags are not supported)")
-        folder, mcap = path, files[0]
-    else:
-        folder, mcap = path.parent, path
+    folder, mcap = locate_mcap(path)
     with mcap.open("rb") as f:
         head = f.read(len(MCAP_MAGIC))
     if head != MCAP_MAGIC:
@@ -122,18 +106,6 @@ def _closed(mcap: Path) -> bool:
     with mcap.open("rb") as f:
         f.seek(size - len(MCAP_MAGIC))
         return f.read() == MCAP_MAGIC
-
-
-def _metadata_counts(folder: Path) -> dict[str, int] | None:
-    meta = folder / "metadata.yaml"
-    if not meta.exists():
-        return None
-    try:
-        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
-        return {t["topic_metadata"]["name"]: int(t["message_count"])
-                for t in info["topics_with_message_count"]}
-    except (KeyError, TypeError, ValueError, yaml.YAMLError):
-        return None
 
 
 def _steps(values_ns: np.ndarray, factor: float = GAP_FACTOR) -> tuple[int, float, float]:
@@ -190,7 +162,8 @@ def summarize_bag(path: str | Path) -> BagSummary:
                        "complete chunk)")
     start = min(min(t) for _, t, _ in per_topic.values())
     end = max(max(t) for _, t, _ in per_topic.values())
-    counts = _metadata_counts(folder)
+    topics_meta = metadata_topics(folder)
+    counts = None if topics_meta is None else {t: m["count"] for t, m in topics_meta.items()}
     stats = []
     for topic in sorted(per_topic):
         msgtype, times, datas = per_topic[topic]

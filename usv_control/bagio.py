@@ -52,6 +52,7 @@ __all__ = [
     "DEFAULT_EXCLUDED_TOPICS",
     "MAX_CHUNK_SIZE",
     "MIN_CHUNK_SIZE",
+    "BagError",
     "BagWriter",
     "RawMessage",
     "SubscriptionQos",
@@ -60,6 +61,8 @@ __all__ = [
     "incompatible_offers",
     "is_hidden_topic",
     "jazzy_typestore",
+    "locate_mcap",
+    "metadata_topics",
     "qos_from_yaml",
     "qos_to_yaml",
     "read_bag",
@@ -604,13 +607,48 @@ class RawMessage(NamedTuple):
     data: bytes
 
 
-def _mcap_file(path: Path) -> Path:
+class BagError(ValueError):
+    """Not a bag, or not readable (the message says why)."""
+
+
+def locate_mcap(path: str | Path) -> tuple[Path, Path]:
+    """``(bag_folder, mcap_file)`` of a bag folder or of its ``.mcap`` file.
+
+    Raises:
+        BagError: Missing path, or no or several ``.mcap`` files in the folder.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"{path}: no such bag (folder or .mcap file)")
     if path.is_file():
-        return path
+        return path.parent, path
     files = sorted(path.glob("*.mcap"))
-    if len(files) != 1:
-        raise FileNotFoundError(f"expected one .mcap file in {path}, found {len(files)}")
-    return files[0]
+    if not files:
+        raise BagError(f"{path}: no .mcap file in this folder (only MCAP storage is read)")
+    if len(files) > 1:
+        raise BagError(f"{path}: {len(files)} .mcap files (split bags are not supported)")
+    return path, files[0]
+
+
+def metadata_topics(folder: str | Path) -> dict[str, dict[str, Any]] | None:
+    """Per-topic entries of a closed bag's ``metadata.yaml``.
+
+    Returns:
+        ``{topic: {"type", "count", "offered_qos_profiles"}}``, or None when the bag has no
+        readable ``metadata.yaml`` (an unfinished bag).
+    """
+    meta = Path(folder) / "metadata.yaml"
+    if not meta.exists():
+        return None
+    try:
+        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        return {t["topic_metadata"]["name"]: {
+                    "type": t["topic_metadata"]["type"], "count": int(t["message_count"]),
+                    "offered_qos_profiles": t["topic_metadata"].get("offered_qos_profiles")
+                    or ""}
+                for t in info["topics_with_message_count"]}
+    except (KeyError, TypeError, ValueError, yaml.YAMLError):
+        return None
 
 
 def _scan_records(path: str | Path) -> Iterator[Any]:
@@ -618,7 +656,7 @@ def _scan_records(path: str | Path) -> Iterator[Any]:
     from mcap.exceptions import McapError
     from mcap.stream_reader import StreamReader
 
-    with _mcap_file(Path(path)).open("rb") as f:
+    with locate_mcap(path)[1].open("rb") as f:
         records = StreamReader(f).records
         while True:
             try:

@@ -22,7 +22,7 @@ from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock as ClockMsg
 
 from usv_control.baginfo import open_bag_file
-from usv_control.bagio import qos_from_yaml, scan_mcap
+from usv_control.bagio import metadata_topics, qos_from_yaml, scan_mcap
 from usv_control.nodes.common import message_class
 from usv_msgs_py.qos import CLOCK_QOS
 
@@ -53,20 +53,13 @@ class ReplayOptions:
 
 def _offered(folder: Path) -> dict[str, QoSProfile]:
     """Per-topic publisher QoS from ``metadata.yaml`` (empty if there is none)."""
-    import yaml
-
-    meta = folder / "metadata.yaml"
-    if not meta.exists():
-        return {}
-    info = yaml.safe_load(meta.read_text()).get("rosbag2_bagfile_information", {})
     out = {}
-    for entry in info.get("topics_with_message_count", []):
-        tm = entry.get("topic_metadata", {})
-        offers = qos_from_yaml(tm.get("offered_qos_profiles", "") or "")
+    for topic, meta in (metadata_topics(folder) or {}).items():
+        offers = qos_from_yaml(meta["offered_qos_profiles"])
         if not offers:
             continue
         q = offers[0]
-        out[tm["name"]] = QoSProfile(
+        out[topic] = QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=max(int(q.depth or 0), 1000),
             reliability=(ReliabilityPolicy.BEST_EFFORT if q.reliability ==
                          QosReliability.BEST_EFFORT else ReliabilityPolicy.RELIABLE),
