@@ -4,6 +4,8 @@ PYTHON ?= python3.11
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 OUT    ?= runs/demo
+# Discovery never leaves this machine (tests, demo and benchmarks set it too).
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
 .PHONY: venv demo experiment test lint bench bench-dds clean
 

@@ -174,6 +174,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     args = parser.parse_args()
+    # the latency probe runs in this process: it reads the discovery range from os.environ
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.pop("ROS_STATIC_PEERS", None)
     n_echo, t_lock, n_lat = (1000, 1.0, 200) if args.quick else (5000, 10.0, 2000)
     repeats = 1 if args.quick else 3
     with tempfile.TemporaryDirectory() as d:

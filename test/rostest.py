@@ -99,6 +99,9 @@ class Probe:
         from rclpy.executors import SingleThreadedExecutor
 
         self._rclpy = rclpy
+        # this process's node reads the discovery range from os.environ, not from ``env``
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        os.environ.pop("ROS_STATIC_PEERS", None)
         self.context = Context()
         rclpy.init(context=self.context, domain_id=int(env["ROS_DOMAIN_ID"]))
         self.node = rclpy.create_node("test_probe", context=self.context)
