@@ -48,7 +48,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "usv = usv_control.cli:main",
+            "usv = usv_control.apps.cli:main",
             "usv_simulator = usv_control.nodes.simulator:main",
             "usv_controller = usv_control.nodes.controller:main",
             "usv_trajectory = usv_control.nodes.trajectory:main",

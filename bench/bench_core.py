@@ -27,10 +27,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
-from usv_control.controllers import controller_config, make_controller  # noqa: E402
-from usv_control.experiment import plan_runs, reference_for, simulate  # noqa: E402
-from usv_control.scenario import load_scenario  # noqa: E402
-from usv_control.trajectories import Circle  # noqa: E402
+from usv_control.apps.experiment import plan_runs, reference_for, simulate  # noqa: E402
+from usv_control.config.scenario import load_scenario  # noqa: E402
+from usv_control.control.controllers import controller_config, make_controller  # noqa: E402
+from usv_control.control.trajectories import Circle  # noqa: E402
 
 DT = 1e-3
 REF = Circle()

@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from usv_control.fractional import (  # noqa: E402
+from usv_control.control.fractional import (  # noqa: E402
     BoundedGrunwaldLetnikov,
     GrunwaldLetnikov,
     Initialisation,

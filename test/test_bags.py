@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from rostest import REPO, SCENARIO, probe, processes, ros_env
 
-from usv_control.baginfo import BagError, summarize_bag
-from usv_control.bagio import BagWriter, read_bag
-from usv_control.baglog import runlog_from_bag
-from usv_control.experiment import plan_runs, reference_for, simulate, summarise
-from usv_control.scenario import ReferencePipeline, load_scenario
+from usv_control.apps.experiment import plan_runs, reference_for, simulate, summarise
+from usv_control.bags.bagio import BagWriter, read_bag
+from usv_control.bags.info import BagError, summarize_bag
+from usv_control.bags.runlog import runlog_from_bag
+from usv_control.config.scenario import ReferencePipeline, load_scenario
 
 DURATION = 3.0
 DROPPED = (1200, 1201, 1202, 2500)  # odometry samples left out of the "lossy" bag
@@ -45,7 +45,7 @@ def _write_bag(path: Path, log, *, ground_truth: bool = True, drop=()) -> None:
     """Store a run the way the recorder does (log time = stamp + 0.2 ms)."""
     from rclpy.serialization import serialize_message
 
-    from usv_control.trajectories import Circle, sample_poses
+    from usv_control.control.trajectories import Circle, sample_poses
     from usv_msgs_py import messages as m
 
     stamps, poses = sample_poses(Circle(), 0.0, 70.0, 0.05)
@@ -86,7 +86,7 @@ def golden(tmp_path_factory):
 
 
 def _usv(*args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "usv_control.cli", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "usv_control.apps.cli", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=300)
 
 
@@ -240,7 +240,7 @@ def test_replay_is_byte_exact_and_keeps_timing(golden, tmp_path: Path) -> None:
         p.node.create_subscription(Wrench, "/cmd_wrench", keep("/cmd_wrench"),
                                    QoSProfile(depth=5000), raw=True)
         clocks = p.record(Clock, "/clock", CLOCK_QOS)
-        proc = start("replay", [sys.executable, "-m", "usv_control.cli", "bag", "replay",
+        proc = start("replay", [sys.executable, "-m", "usv_control.apps.cli", "bag", "replay",
                                 str(bag), "--rate", str(rate), "--topics", "/odom",
                                 "/cmd_wrench", "--clock", "--wait-subscribers", "1"])
         n = len(recorded["/odom"])
@@ -268,7 +268,7 @@ def test_replay_loops_until_sigint(golden, tmp_path: Path) -> None:
     n = 3001
     with processes(env, tmp_path) as start, probe(env) as p:
         got = p.record(Wrench, "/cmd_wrench", QoSProfile(depth=5000))
-        proc = start("replay", [sys.executable, "-m", "usv_control.cli", "bag", "replay",
+        proc = start("replay", [sys.executable, "-m", "usv_control.apps.cli", "bag", "replay",
                                 str(tmp / "rbf_ftfosmc"), "--rate", "5", "--topics",
                                 "/cmd_wrench", "--loop", "--wait-subscribers", "1"])
         p.spin_until(lambda: len(got) > n + 100, 60, "a second pass", [proc])

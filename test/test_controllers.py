@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from usv_control.controllers import (
+from usv_control.control.controllers import (
     Afntsmc,
     AfntsmcGains,
     Compensation,
@@ -11,9 +11,9 @@ from usv_control.controllers import (
     controller_config,
     make_controller,
 )
+from usv_control.control.rbf import RbfConfig, RbfEstimator
+from usv_control.control.trajectories import Circle
 from usv_control.params import ParamError
-from usv_control.rbf import RbfConfig, RbfEstimator
-from usv_control.trajectories import Circle
 from usv_sim.cybership2 import CyberShip2
 from usv_sim.disturbance import PaperDisturbance
 from usv_sim.kinematics import rotation, skew_yaw

@@ -1,4 +1,4 @@
-"""Tests of usv_control.fractional against the analytic cases and tables of spec §8."""
+"""Tests of usv_control.control.fractional against the analytic cases and tables of spec §8."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 from scipy.signal import fftconvolve
 from scipy.special import gamma, poch
 
-from usv_control.fractional import (
+from usv_control.control.fractional import (
     BoundedGrunwaldLetnikov,
     GrunwaldLetnikov,
     Initialisation,

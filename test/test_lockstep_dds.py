@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 from rostest import REPO, SCENARIO, ros_env
 
-from usv_control.bagio import read_bag
-from usv_control.baglog import BagContentError, runlog_from_bag
-from usv_control.demo import DemoSettings, lockstep_run
-from usv_control.experiment import plan_runs, reference_for, simulate
-from usv_control.scenario import ReferencePipeline, load_scenario
+from usv_control.apps.demo import DemoSettings, lockstep_run
+from usv_control.apps.experiment import plan_runs, reference_for, simulate
+from usv_control.bags.bagio import read_bag
+from usv_control.bags.runlog import BagContentError, runlog_from_bag
+from usv_control.config.scenario import ReferencePipeline, load_scenario
 
 DURATION = 2.0
 
@@ -88,7 +88,7 @@ def test_bringup_lockstep_records_and_exits_zero(tmp_path: Path) -> None:
     env = ros_env(22, tmp_path)
     bag = tmp_path / "bag"
     proc = subprocess.run(
-        [sys.executable, "-m", "usv_control.cli", "bringup", str(SCENARIO), "--domain", "22",
+        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), "--domain", "22",
          "--mode", "lockstep", "--duration", "0.5", "--record", str(bag), "--quiet",
          "--log-dir", str(tmp_path / "logs")],
         cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
@@ -102,7 +102,7 @@ def test_bringup_exits_nonzero_when_a_node_dies(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(SCENARIO.read_text().replace("rate_hz: 1000.0", "rate_hz: -5.0"))
     proc = subprocess.run(
-        [sys.executable, "-m", "usv_control.cli", "bringup", str(bad), "--domain", "23",
+        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(bad), "--domain", "23",
          "--log-dir", str(tmp_path / "logs")],
         cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1, proc.stdout + proc.stderr
@@ -144,7 +144,7 @@ def test_bringup_stops_its_nodes(tmp_path: Path, how: str) -> None:
     env = ros_env(domain, tmp_path)
     logs = tmp_path / "logs"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "usv_control.cli", "bringup", str(SCENARIO), "--domain",
+        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), "--domain",
          str(domain), "--quiet", "--log-dir", str(logs)],
         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
@@ -167,7 +167,7 @@ def test_demo_interrupted_stops_every_run(tmp_path: Path) -> None:
 
     env = ros_env(36, tmp_path)
     proc = subprocess.Popen(
-        [sys.executable, "-m", "usv_control.cli", "demo", str(SCENARIO), "--out",
+        [sys.executable, "-m", "usv_control.apps.cli", "demo", str(SCENARIO), "--out",
          str(tmp_path / "demo"), "--controllers", "rbf_ftfosmc", "ftfosmc", "--duration",
          "60", "--domain", "37", "--parallel", "2", "--no-plots"],
         cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)

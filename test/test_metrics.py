@@ -1,4 +1,4 @@
-"""Closed-form checks of usv_control.metrics."""
+"""Closed-form checks of usv_control.analysis.metrics."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from usv_control.metrics import (
+from usv_control.analysis.metrics import (
     body_reference_velocity,
     compute_metrics,
     control_energy,
@@ -24,7 +24,7 @@ from usv_control.metrics import (
     to_jsonable,
     total_variation,
 )
-from usv_control.runlog import RunLog
+from usv_control.analysis.runlog import RunLog
 from usv_sim.kinematics import rotation
 
 H = 1e-3

@@ -40,7 +40,7 @@ def _now(p) -> float:
 
 
 def _path(p, t0: float, t1: float):
-    from usv_control.trajectories import Circle, sample_poses
+    from usv_control.control.trajectories import Circle, sample_poses
     from usv_msgs_py.messages import path_from_reference
 
     s, poses = sample_poses(Circle(), 0.0, t1 - t0, 0.05)

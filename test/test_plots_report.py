@@ -8,10 +8,10 @@ import time
 import numpy as np
 from matplotlib import image as mpimg
 
-from usv_control.metrics import compute_metrics
-from usv_control.plots import decimate, plot_runs
-from usv_control.report import evaluate_claims, format_number, write_report
-from usv_control.runlog import RunLog
+from usv_control.analysis.metrics import compute_metrics
+from usv_control.analysis.plots import decimate, plot_runs
+from usv_control.analysis.report import evaluate_claims, format_number, write_report
+from usv_control.analysis.runlog import RunLog
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 BASE_FIGS = ("trajectory", "tracking", "errors", "velocities", "control")

@@ -28,8 +28,8 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from usv_control import bagio
-from usv_control.bagio import (
+from usv_control.bags import bagio
+from usv_control.bags.bagio import (
     BagWriter,
     UnknownTypeError,
     choose_subscription_qos,
@@ -323,7 +323,7 @@ def test_unclosed_bag_keeps_flushed_messages_and_recovers(tmp_path: Path) -> Non
 
 
 def test_bagio_imports_without_rclpy() -> None:
-    code = ("import sys; sys.modules['rclpy'] = None; import usv_control.bagio as b; "
+    code = ("import sys; sys.modules['rclpy'] = None; import usv_control.bags.bagio as b; "
             "assert 'rclpy' not in {m.split('.')[0] for m in sys.modules if sys.modules[m]}")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=REPO, timeout=60)
 

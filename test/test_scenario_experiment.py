@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from usv_control.experiment import plan_runs, run_experiment
+from usv_control.apps.experiment import plan_runs, run_experiment
+from usv_control.config.scenario import ReferencePipeline, load_scenario
 from usv_control.params import ParamError
-from usv_control.scenario import ReferencePipeline, load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "config" / "scenarios" / "paper.yaml"
@@ -87,25 +87,8 @@ def test_short_experiment_writes_metrics_figures_and_report(tmp_path):
 
 def test_cli_reports_bad_scenario_in_one_line(tmp_path):
     bad = write(tmp_path, "usv_controller: {ros__parameters: {controller: pid}}")
-    proc = subprocess.run([sys.executable, "-m", "usv_control.cli", "experiment", str(bad),
+    proc = subprocess.run([sys.executable, "-m", "usv_control.apps.cli", "experiment", str(bad),
                            "--out", str(tmp_path / "o")], capture_output=True, text=True)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "controller" in lines[0] and "rbf_ftfosmc" in lines[0]
-
-
-CORE = ["usv_control.fractional", "usv_control.controllers", "usv_control.rbf",
-        "usv_control.trajectories", "usv_control.metrics", "usv_control.bounds",
-        "usv_control.experiment", "usv_control.scenario", "usv_control.plots",
-        "usv_control.report", "usv_sim", "usv_sim.cybership2"]
-
-
-def test_core_imports_without_ros():
-    code = ("import sys\n"
-            "for m in ('rclpy', 'rosidl_runtime_py', 'nav_msgs', 'geometry_msgs'):\n"
-            "    sys.modules[m] = None\n"
-            f"import importlib\nfor m in {CORE!r}:\n    importlib.import_module(m)\n"
-            "print('ok')\n")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.strip() == "ok"

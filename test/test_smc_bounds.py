@@ -5,14 +5,14 @@ import math
 import numpy as np
 import pytest
 
-from usv_control.bounds import (
+from usv_control.control.bounds import (
     rbf_time_bound,
     reaching_time_bound,
     sliding_time_bound,
     total_time_bound,
 )
-from usv_control.controllers import FtfosmcGains
-from usv_control.smc import PatchedPower, sat, sig, switching_exponent
+from usv_control.control.controllers import FtfosmcGains
+from usv_control.control.smc import PatchedPower, sat, sig, switching_exponent
 
 LAMBDA1 = PatchedPower(5 / 3, 3 / 5, 0.1)  # xi_1 = m1^{sign(|e|-1)}
 LAMBDA2 = PatchedPower(9 / 5, 5 / 9, 0.1)  # xi_2 = m2^{sign(1-|e|)}

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from usv_control.trajectories import (
+from usv_control.control.trajectories import (
     Circle,
     FigureEight,
     SampledReference,
@@ -91,7 +91,7 @@ def test_sampled_reference_rejects_bad_paths(stamps, message):
 
 
 def test_waypoint_reference_passes_through_points_at_speed():
-    from usv_control.trajectories import waypoint_reference
+    from usv_control.control.trajectories import waypoint_reference
     pts = np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 3.0]])
     ref = waypoint_reference(pts, 0.5)
     assert ref.duration == pytest.approx(14.0)

@@ -1,1 +1,16 @@
-"""usv_control."""
+"""usv_control: fixed-time fractional-order sliding mode tracking for USVs on ROS 2.
+
+Layers, lowest first (each may import only those above it in this list, ``usv_sim`` and
+``usv_msgs_py``; ``test/test_layering.py`` enforces it, ``docs/architecture.md`` draws it):
+
+* ``params``    declared parameters (description, range) used by every layer;
+* ``control``   the laws: fractional operators, RBF estimator, controllers, references, bounds;
+* ``analysis``  run logs, metrics, plots and reports;
+* ``config``    the typed schema of the YAML files in ``config/`` (nodes and scenarios);
+* ``bags``      rosbag2/MCAP I/O, info, analysis from bags, export, replay;
+* ``nodes``     the ROS 2 nodes (thin: messages and parameters around the core);
+* ``apps``      the ``usv`` command line: experiment, bringup, demo.
+
+``params``, ``control``, ``analysis`` and ``config`` are the pure core: numpy/scipy only, no
+rclpy and no ROS message types.
+"""

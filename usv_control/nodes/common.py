@@ -7,7 +7,6 @@ loader validates with, so a value refused offline is refused by the node too, at
 
 from __future__ import annotations
 
-import importlib
 import re
 import sys
 from collections.abc import Callable, Iterable, Sequence
@@ -29,7 +28,7 @@ from rclpy.node import Node
 
 from usv_control.params import ParamError, ParamSpec
 
-__all__ = ["ParameterSet", "analysis_publisher", "listened", "message_class", "run_node"]
+__all__ = ["ParameterSet", "analysis_publisher", "listened", "run_node"]
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
@@ -214,9 +213,3 @@ def analysis_publisher(node: Node, msg_type: Any, topic: str, qos: Any) -> Any:
     return node.create_publisher(msg_type, topic, qos,
                                  event_callbacks=PublisherEventCallbacks(
                                      use_default_callbacks=False))
-
-
-def message_class(msgtype: str) -> Any:
-    """The Python class of a ROS message type named ``pkg/msg/Name``."""
-    pkg, sub, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{sub}"), name)

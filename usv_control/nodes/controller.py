@@ -25,12 +25,12 @@ from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 
-from usv_control.bagio import jazzy_typestore
-from usv_control.controllers import controller_config, make_controller
+from usv_control.bags.bagio import jazzy_typestore
+from usv_control.config.nodes import ControllerNodeConfig, Trigger, controller_node_param_specs
+from usv_control.control.controllers import controller_config, make_controller
+from usv_control.control.trajectories import SampledReference
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import build, specs_of
-from usv_control.scenario import ControllerNodeConfig, Trigger, controller_node_param_specs
-from usv_control.trajectories import SampledReference
 from usv_msgs_py.messages import (
     InvalidMessage,
     reference_from_path,

@@ -31,15 +31,15 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
-from usv_control.params import ParamError
-from usv_control.scenario import (
+from usv_control.config.nodes import (
     SimMode,
     SimulatorConfig,
     SimulatorNodeConfig,
     simulator_param_specs,
     split_build,
 )
+from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
+from usv_control.params import ParamError
 from usv_msgs_py.messages import (
     InvalidMessage,
     odometry_from_state,

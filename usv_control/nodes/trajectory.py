@@ -14,15 +14,15 @@ import sys
 from nav_msgs.msg import Path
 from rclpy.node import Node
 
-from usv_control.nodes.common import ParameterSet, run_node
-from usv_control.scenario import (
+from usv_control.config.nodes import (
     TrajectoryConfig,
     TrajectoryNodeConfig,
     make_reference,
     split_build,
     trajectory_param_specs,
 )
-from usv_control.trajectories import sample_poses
+from usv_control.control.trajectories import sample_poses
+from usv_control.nodes.common import ParameterSet, run_node
 from usv_msgs_py.messages import path_from_reference
 from usv_msgs_py.qos import PATH_QOS
 

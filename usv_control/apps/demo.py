@@ -7,7 +7,7 @@ lockstep (one control period per command, ending at the scenario's duration). Th
 publishes its first state only when the recorder and the controller subscribe, and the
 controller sends its first command only when the simulator and the recorder subscribe, so
 the bag holds the run from its first step. Metrics, figures and the report are then computed
-from the bags alone (:func:`usv_control.baglog.runlog_from_bag`), with the same code as the
+from the bags alone (:func:`usv_control.bags.runlog.runlog_from_bag`), with the same code as the
 offline experiment.
 """
 
@@ -23,8 +23,8 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-from usv_control.baglog import runlog_from_bag
-from usv_control.bringup import (
+from usv_control.analysis.runlog import RunLog
+from usv_control.apps.bringup import (
     STACK_TOPICS,
     NodeDied,
     NodeSpec,
@@ -32,9 +32,9 @@ from usv_control.bringup import (
     lockstep_overrides,
     ros_environment,
 )
-from usv_control.experiment import write_outputs
-from usv_control.runlog import RunLog
-from usv_control.scenario import Scenario, load_scenario
+from usv_control.apps.experiment import write_outputs
+from usv_control.bags.runlog import runlog_from_bag
+from usv_control.config.scenario import Scenario, load_scenario
 
 __all__ = ["Cancelled", "DemoSettings", "lockstep_run", "run_demo"]
 

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usv_control.controllers.base import CommonOptions, TrackingController
+from usv_control.control.controllers.base import CommonOptions, TrackingController
+from usv_control.control.rbf import RbfConfig
+from usv_control.control.smc import PatchedPower, sat
 from usv_control.params import param
-from usv_control.rbf import RbfConfig
-from usv_control.smc import PatchedPower, sat
 from usv_sim.cybership2 import CyberShip2Params
 
 __all__ = ["Afntsmc", "AfntsmcGains", "Nftsmc", "NftsmcGains"]

@@ -18,11 +18,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usv_control.controllers.base import CommonOptions, Compensation, TrackingController
-from usv_control.fractional import Initialisation, MemoryKind, make_operator
+from usv_control.control.controllers.base import CommonOptions, Compensation, TrackingController
+from usv_control.control.fractional import Initialisation, MemoryKind, make_operator
+from usv_control.control.rbf import RbfConfig
+from usv_control.control.smc import PatchedPower
 from usv_control.params import param
-from usv_control.rbf import RbfConfig
-from usv_control.smc import PatchedPower
 from usv_sim.cybership2 import CyberShip2Params
 
 __all__ = ["Ftfosmc", "FtfosmcGains", "FtfosmcOptions", "ReachingExponents", "Reading"]

@@ -15,8 +15,8 @@ __all__ = ["main"]
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    from usv_control.experiment import run_experiment
-    from usv_control.scenario import ExperimentConfig, load_scenario
+    from usv_control.apps.experiment import run_experiment
+    from usv_control.config.scenario import ExperimentConfig, load_scenario
 
     scenario = load_scenario(args.scenario)
     changes = {}
@@ -38,7 +38,7 @@ def _experiment(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from usv_control.demo import DemoSettings, run_demo
+    from usv_control.apps.demo import DemoSettings, run_demo
 
     settings = DemoSettings(domain=args.domain,
                             ground_truth_decimation=args.ground_truth_decimation,
@@ -53,7 +53,7 @@ def _demo(args: argparse.Namespace) -> int:
 def _bringup(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from usv_control.bringup import run_bringup
+    from usv_control.apps.bringup import run_bringup
 
     return run_bringup(Path(args.scenario), domain=args.domain, namespace=args.namespace,
                        record=Path(args.record) if args.record else None, mode=args.mode,
@@ -62,7 +62,7 @@ def _bringup(args: argparse.Namespace) -> int:
 
 
 def _bag_info(args: argparse.Namespace) -> int:
-    from usv_control.baginfo import format_summary, summarize_bag
+    from usv_control.bags.info import format_summary, summarize_bag
 
     for i, bag in enumerate(args.bags):
         if i:
@@ -75,10 +75,10 @@ def _bag_analyze(args: argparse.Namespace) -> int:
     import dataclasses as dc
     from pathlib import Path
 
-    from usv_control.baginfo import open_bag_file
-    from usv_control.baglog import runlog_from_bag
-    from usv_control.experiment import write_outputs
-    from usv_control.scenario import load_scenario
+    from usv_control.apps.experiment import write_outputs
+    from usv_control.bags.info import open_bag_file
+    from usv_control.bags.runlog import runlog_from_bag
+    from usv_control.config.scenario import load_scenario
 
     bags = list(args.bags)
     names = list(args.names) if args.names else [Path(b).resolve().name for b in bags]
@@ -99,7 +99,7 @@ def _bag_analyze(args: argparse.Namespace) -> int:
 
 
 def _bag_export(args: argparse.Namespace) -> int:
-    from usv_control.bagexport import export_bag
+    from usv_control.bags.export import export_bag
 
     written = export_bag(args.bag, args.out, args.format, args.topics)
     for name, rows in written.items():
@@ -108,7 +108,7 @@ def _bag_export(args: argparse.Namespace) -> int:
 
 
 def _bag_replay(args: argparse.Namespace) -> int:
-    from usv_control.nodes.replay import ReplayOptions, replay
+    from usv_control.bags.replay import ReplayOptions, replay
 
     opts = ReplayOptions(rate=args.rate, topics=tuple(args.topics or ()), clock=args.clock,
                          loop=args.loop, wait_subscribers=args.wait_subscribers)

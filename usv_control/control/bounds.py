@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from usv_control.controllers.ftfosmc import FtfosmcGains
+from usv_control.control.controllers.ftfosmc import FtfosmcGains
 
 __all__ = ["reaching_time_bound", "rbf_time_bound", "sliding_time_bound", "total_time_bound"]
 

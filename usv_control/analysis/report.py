@@ -1,8 +1,9 @@
 """Markdown report of a comparison: metrics table, fixed-time bound, verdicts on the paper's claims.
 
-The verdicts are computed from the metrics dicts of :func:`usv_control.metrics.compute_metrics`
-(one per run name). The main runs are ``rbf_ftfosmc`` (the proposed controller), ``afntsmc``
-and ``nftsmc`` (baselines), optionally ``ftfosmc``.
+The verdicts are computed from the metrics dicts of
+:func:`usv_control.analysis.metrics.compute_metrics` (one per run name). The main runs are
+``rbf_ftfosmc`` (the proposed controller), ``afntsmc`` and ``nftsmc`` (baselines), optionally
+``ftfosmc``.
 """
 
 from __future__ import annotations
@@ -220,7 +221,7 @@ def evaluate_claims(metrics: Mapping[str, Mapping], bound: Mapping[str, Any]) ->
     """Verdicts on the paper's five claims from the metrics of the runs.
 
     Args:
-        metrics: Run name → metrics dict of :func:`usv_control.metrics.compute_metrics`.
+        metrics: Run name → metrics dict of :func:`usv_control.analysis.metrics.compute_metrics`.
         bound: Fixed-time bounds [s] (keys such as ``reaching``, ``sliding``, ``total``).
 
     Returns:
@@ -275,7 +276,7 @@ def write_report(path: Path, metrics: dict[str, dict], bound: dict, figures: Seq
 
     Args:
         path: Output ``.md`` file (parent directories are created).
-        metrics: Run name → metrics dict of :func:`usv_control.metrics.compute_metrics`.
+        metrics: Run name → metrics dict of :func:`usv_control.analysis.metrics.compute_metrics`.
         bound: Fixed-time bounds [s], printed as given (e.g. ``reaching``, ``sliding``,
             ``total``, ``rbf_eq47_per_phi``).
         figures: Figure files, linked relative to the report's directory.

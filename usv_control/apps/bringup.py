@@ -290,7 +290,7 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
     overrides: dict[str, dict[str, str]] = {n: {} for n in
                                             ("usv_trajectory", "usv_controller", "usv_simulator")}
     if mode == "lockstep":
-        from usv_control.scenario import load_scenario
+        from usv_control.config.scenario import load_scenario
 
         rate = load_scenario(scenario).controller_node.rate_hz
         overrides = lockstep_overrides(rate, recorded=record is not None)

@@ -12,13 +12,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from usv_control.controllers.base import (
+from usv_control.control.controllers.base import (
     CommonOptions,
     Compensation,
     ControllerState,
     TrackingController,
 )
-from usv_control.controllers.ftfosmc import (
+from usv_control.control.controllers.ftfosmc import (
     AdaptSignal,
     Ftfosmc,
     FtfosmcGains,
@@ -26,9 +26,9 @@ from usv_control.controllers.ftfosmc import (
     ReachingExponents,
     Reading,
 )
-from usv_control.controllers.terminal_smc import Afntsmc, AfntsmcGains, Nftsmc, NftsmcGains
+from usv_control.control.controllers.terminal_smc import Afntsmc, AfntsmcGains, Nftsmc, NftsmcGains
+from usv_control.control.rbf import RbfConfig
 from usv_control.params import ParamError, ParamSpec, build, specs_of
-from usv_control.rbf import RbfConfig
 from usv_sim.cybership2 import PARAMETER_SETS, parameter_set
 
 __all__ = [

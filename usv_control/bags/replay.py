@@ -21,10 +21,10 @@ from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from usv_control.baginfo import open_bag_file
-from usv_control.bagio import metadata_topics, qos_from_yaml, scan_mcap
-from usv_control.nodes.common import message_class
+from usv_control.bags.bagio import metadata_topics, qos_from_yaml, scan_mcap
+from usv_control.bags.info import open_bag_file
 from usv_msgs_py.qos import CLOCK_QOS
+from usv_msgs_py.registry import message_class
 
 __all__ = ["ReplayOptions", "replay"]
 

@@ -1,4 +1,4 @@
-"""Turn a recorded bag into a :class:`~usv_control.runlog.RunLog` (no ``rclpy``).
+"""Turn a recorded bag into a :class:`~usv_control.analysis.runlog.RunLog` (no ``rclpy``).
 
 The bag needs ``odom`` (``nav_msgs/Odometry``), the commands and ``reference_path``
 (``nav_msgs/Path``). Commands are taken from ``controller/command`` (``WrenchStamped``,
@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from usv_control.bagio import read_bag
-from usv_control.runlog import RunLog
-from usv_control.trajectories import SampledReference
+from usv_control.analysis.runlog import RunLog
+from usv_control.bags.bagio import read_bag
+from usv_control.control.trajectories import SampledReference
 from usv_msgs_py.messages import (
     InvalidMessage,
     array_from_vector3,

@@ -17,18 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from usv_control.bounds import total_time_bound
-from usv_control.controllers import ControllerConfig, make_controller
-from usv_control.metrics import compute_metrics
-from usv_control.runlog import RunLog, RunLogBuffer
-from usv_control.scenario import (
-    ABLATIONS,
-    ReferencePipeline,
-    Scenario,
-    SimulatorConfig,
-    make_reference,
-)
-from usv_control.trajectories import Reference, SampledReference, sample_poses
+from usv_control.analysis.metrics import compute_metrics
+from usv_control.analysis.runlog import RunLog, RunLogBuffer
+from usv_control.config.nodes import SimulatorConfig, make_reference
+from usv_control.config.scenario import ABLATIONS, ReferencePipeline, Scenario
+from usv_control.control.bounds import total_time_bound
+from usv_control.control.controllers import ControllerConfig, make_controller
+from usv_control.control.trajectories import Reference, SampledReference, sample_poses
 from usv_sim.cybership2 import parameter_set
 from usv_sim.simulation import VesselSimulation
 
@@ -161,8 +156,8 @@ def write_outputs(scenario: Scenario, logs: list[RunLog], out_dir: str | Path,
     Returns:
         The content of ``metrics.json``.
     """
-    from usv_control.plots import plot_runs
-    from usv_control.report import write_report
+    from usv_control.analysis.plots import plot_runs
+    from usv_control.analysis.report import write_report
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -15,8 +15,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from usv_control.metrics import body_reference_velocity
-from usv_control.runlog import RunLog
+from usv_control.analysis.metrics import body_reference_velocity
+from usv_control.analysis.runlog import RunLog
 
 __all__ = ["plot_runs", "decimate"]
 

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_control.control.rbf import RbfConfig, RbfEstimator
 from usv_control.params import param
-from usv_control.rbf import RbfConfig, RbfEstimator
 from usv_sim.cybership2 import CyberShip2, CyberShip2Params
 
 __all__ = ["Compensation", "CommonOptions", "ControllerState", "TrackingController"]

@@ -1,9 +1,9 @@
 """Comparison metrics of a tracking run (spec §9), pure numpy/scipy.
 
 The array functions work on any time series, also on logs recorded on a real vessel without
-ground truth. :func:`compute_metrics` applies them to a :class:`~usv_control.runlog.RunLog` and
-returns a JSON-serialisable dict (plain floats, lists and ``None``; non-finite values become
-``None``).
+ground truth. :func:`compute_metrics` applies them to a
+:class:`~usv_control.analysis.runlog.RunLog` and returns a JSON-serialisable dict (plain
+floats, lists and ``None``; non-finite values become ``None``).
 
 Conventions: ``t`` is time [s] of shape (N,); per-axis signals have shape (N, 3) in the order
 ``x, y, psi`` (errors, NED) or ``X, Y, N`` (body forces [N, N, N m]). The control ``tau[k]`` is
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from usv_control.runlog import RunLog
+from usv_control.analysis.runlog import RunLog
 
 __all__ = [
     "body_reference_velocity",

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usv_control.fractional import Initialisation, MemoryKind, make_operator
+from usv_control.control.fractional import Initialisation, MemoryKind, make_operator
 from usv_control.params import param
 
 __all__ = ["RbfConfig", "RbfEstimator", "WeightLaw"]
