@@ -1,4 +1,4 @@
-"""Tests of usv_control.control.fractional against the analytic cases and tables of spec §8."""
+"""Tests of usv_control.control.fractional against analytic cases (docs/paper.md#test-values)."""
 
 from __future__ import annotations
 
@@ -20,8 +20,8 @@ from usv_control.control.fractional import (
 
 CAPUTO = Initialisation.CAPUTO
 
-# spec §8.1, first GL coefficients w_0..w_5
-SPEC_WEIGHTS = {
+# first GL coefficients w_0..w_5 (docs/paper.md#gl-weights)
+GL_WEIGHTS_TABLE = {
     0.3: [1, -0.3, -0.105, -0.0595, -0.0401625, -0.02972025],
     0.5: [1, -0.5, -0.125, -0.0625, -0.0390625, -0.02734375],
     0.7: [1, -0.7, -0.105, -0.0455, -0.0261625, -0.01726725],
@@ -30,8 +30,9 @@ SPEC_WEIGHTS = {
     -1.7: [1, 1.7, 2.295, 2.8305, 3.3258375, 3.79145475],
 }
 
-# spec §8.5: (a, power k of f = t^k, exact D^a f(1), |err| at h=1e-2, |err| at h=1e-3)
-SPEC_POWERS = [
+# docs/paper.md#test-values: (a, power k of f = t^k, exact D^a f(1), |err| at h=1e-2,
+# |err| at h=1e-3)
+POWER_CASES = [
     (0.3, 1, 1.10054741, 1.154e-3, 1.155e-4),
     (0.3, 2, 1.29476165, 3.298e-3, 3.301e-4),
     (0.5, 1, 1.12837917, 1.410e-3, 1.410e-4),
@@ -45,7 +46,7 @@ SPEC_POWERS = [
     (-1.7, 1, 0.23977068, 5.526e-3, 5.505e-4),
     (-1.7, 2, 0.12960577, 4.114e-3, 4.080e-4),
 ]
-SPEC_CONSTANT = [  # f = 1
+CONSTANT_CASES = [  # f = 1
     (0.3, 0.77038318, 8.08e-4, 8.09e-5),
     (0.7, 0.33427275, 3.51e-4, 3.51e-5),
     (-0.7, 1.10054741, 6.54e-3, 6.55e-4),
@@ -77,9 +78,9 @@ def _exact_weights(r: float, j: np.ndarray) -> np.ndarray:
 # --------------------------------------------------------------------------- weights
 
 
-@pytest.mark.parametrize("order", sorted(SPEC_WEIGHTS))
+@pytest.mark.parametrize("order", sorted(GL_WEIGHTS_TABLE))
 def test_gl_weights_match_spec_table(order):
-    np.testing.assert_allclose(gl_weights(order, 6), SPEC_WEIGHTS[order], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(gl_weights(order, 6), GL_WEIGHTS_TABLE[order], rtol=1e-12, atol=0)
 
 
 def test_gl_weights_special_orders():
@@ -100,7 +101,7 @@ def test_gl_weights_special_orders():
 
 
 @pytest.mark.parametrize("kind", KINDS)
-@pytest.mark.parametrize(("a", "p", "exact", "err2", "err3"), SPEC_POWERS)
+@pytest.mark.parametrize(("a", "p", "exact", "err2", "err3"), POWER_CASES)
 def test_power_functions(kind, a, p, exact, err2, err3):
     assert gamma(p + 1) / gamma(p + 1 - a) == pytest.approx(exact, abs=1e-8)
     d_next = abs(gamma(p + 1) / gamma(p - a))  # |D^(a+1) t^p| at t = 1
@@ -114,7 +115,7 @@ def test_power_functions(kind, a, p, exact, err2, err3):
 
 
 @pytest.mark.parametrize("kind", KINDS)
-@pytest.mark.parametrize(("a", "exact", "err2", "err3"), SPEC_CONSTANT)
+@pytest.mark.parametrize(("a", "exact", "err2", "err3"), CONSTANT_CASES)
 def test_constant(kind, a, exact, err2, err3):
     assert 1.0 / gamma(1 - a) == pytest.approx(exact, abs=1e-8)
     errors = []
@@ -147,7 +148,7 @@ def test_caputo_vs_rl_half_order(kind):
     caputo = _at_one(_op(kind, a, h, CAPUTO), f, h)
     lead_t = abs(a / 2) * h / gamma(1.0 - a)  # |a/2| h |D^(a+1) t| at t = 1
     lead_1 = abs(a * (1 - a) / 2) * h / gamma(1.0 - a)  # GL error of the constant part
-    assert rl == pytest.approx(1.692357, abs=1e-6)  # spec §8.2 [SIM]
+    assert rl == pytest.approx(1.692357, abs=1e-6)  # docs/paper.md#rl-and-caputo
     assert caputo == pytest.approx(1.128238, abs=1e-6)
     assert abs(rl - (1 / gamma(0.5) + 1 / gamma(1.5))) <= 1.2 * (lead_t + lead_1)
     assert abs(caputo - 1 / gamma(1.5)) <= 1.2 * lead_t

@@ -290,14 +290,17 @@ def test_imports_with_rclpy_blocked():
         import sys
         for name in ("rclpy", "geometry_msgs", "nav_msgs", "builtin_interfaces", "std_msgs"):
             sys.modules[name] = None
+        import importlib
         import usv_msgs_py
-        from usv_msgs_py import frames
+        from usv_msgs_py import conventions, frames
         assert usv_msgs_py.ned_pose_to_enu is frames.ned_pose_to_enu
+        assert usv_msgs_py.InvalidMessage is conventions.InvalidMessage
         print(frames.ned_pose_to_enu([0.0, 0.0, 0.0]).tolist())
-        try:
-            import usv_msgs_py.messages  # noqa: F401
-        except ImportError:
-            print("messages-needs-ros")
+        for name in ("stamps", "odometry", "wrench", "path", "vector3"):
+            try:
+                importlib.import_module("usv_msgs_py." + name)
+            except ImportError:
+                print(name + "-needs-ros")
         """
     )
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
@@ -306,4 +309,5 @@ def test_imports_with_rclpy_blocked():
     assert res.returncode == 0, res.stderr
     lines = res.stdout.split()
     assert lines[0].startswith("[0.0,")
-    assert "messages-needs-ros" in res.stdout
+    needs_ros = [w.removesuffix("-needs-ros") for w in lines if w.endswith("-needs-ros")]
+    assert needs_ros == ["stamps", "odometry", "wrench", "path", "vector3"]

@@ -1,4 +1,6 @@
-"""Tests of usv_msgs_py.messages and usv_msgs_py.qos (ROS message packages, no rclpy.init)."""
+"""Tests of the usv_msgs_py message converters and usv_msgs_py.qos (ROS message packages, no
+rclpy.init): stamps, odometry, wrench, path, vector3 and their shared conventions.
+"""
 
 from __future__ import annotations
 
@@ -17,21 +19,23 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy  # noqa
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 
 from usv_msgs_py import qos  # noqa: E402
-from usv_msgs_py.messages import (  # noqa: E402
-    InvalidMessage,
-    array_from_vector3,
-    array_from_vector3_stamped,
-    odometry_from_state,
-    path_from_reference,
-    reference_from_path,
+from usv_msgs_py.conventions import InvalidMessage  # noqa: E402
+from usv_msgs_py.odometry import odometry_from_state, state_from_odometry  # noqa: E402
+from usv_msgs_py.path import path_from_reference, reference_from_path  # noqa: E402
+from usv_msgs_py.stamps import (  # noqa: E402
     seconds_to_time,
-    state_from_odometry,
-    tau_from_wrench,
-    tau_from_wrench_stamped,
     time_to_nanoseconds,
     time_to_seconds,
+)
+from usv_msgs_py.vector3 import (  # noqa: E402
+    array_from_vector3,
+    array_from_vector3_stamped,
     vector3_from_array,
     vector3_stamped_from_array,
+)
+from usv_msgs_py.wrench import (  # noqa: E402
+    tau_from_wrench,
+    tau_from_wrench_stamped,
     wrench_from_tau,
     wrench_stamped_from_tau,
 )

@@ -1,12 +1,17 @@
 """usv_msgs_py: the one place where the core's arrays are converted to and from ROS messages.
 
-Only the pure-numpy frame helpers of :mod:`usv_msgs_py.frames` are imported here, so
-``import usv_msgs_py`` works without ROS. The submodules :mod:`usv_msgs_py.messages`
-(message conversions; needs ``nav_msgs``, ``geometry_msgs``, ``builtin_interfaces``) and
-:mod:`usv_msgs_py.qos` (QoS profiles; needs ``rclpy.qos``) require ROS and must be imported
-explicitly.
+Only the ROS-free pieces are imported here, so ``import usv_msgs_py`` works without ROS: the
+pure-numpy frame maps of :mod:`usv_msgs_py.frames` and, from :mod:`usv_msgs_py.conventions`,
+the default frame ids and :class:`~usv_msgs_py.conventions.InvalidMessage`. The message
+converters need the ROS message packages and must be imported explicitly from their module:
+:mod:`usv_msgs_py.stamps` (``builtin_interfaces/Time``), :mod:`usv_msgs_py.odometry`
+(``nav_msgs/Odometry``), :mod:`usv_msgs_py.wrench` (``geometry_msgs/Wrench[Stamped]``),
+:mod:`usv_msgs_py.path` (``nav_msgs/Path``) and :mod:`usv_msgs_py.vector3`
+(``geometry_msgs/Vector3[Stamped]``); likewise :mod:`usv_msgs_py.qos` (QoS profiles; needs
+``rclpy.qos``).
 """
 
+from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, InvalidMessage
 from usv_msgs_py.frames import (
     QUATERNION_NORM_EPS,
     enu_pose_to_ned,
@@ -22,7 +27,10 @@ from usv_msgs_py.frames import (
 )
 
 __all__ = [
+    "BODY_FRAME",
     "QUATERNION_NORM_EPS",
+    "WORLD_FRAME",
+    "InvalidMessage",
     "enu_pose_to_ned",
     "enu_rate_to_ned",
     "enu_yaw_to_ned_heading",

@@ -10,8 +10,9 @@ import math
 
 import numpy as np
 
-from usv_sim.cybership2 import CyberShip2, CyberShip2Params
+from usv_sim.cybership2 import CyberShip2
 from usv_sim.disturbance import PaperDisturbance
+from usv_sim.parameters import CyberShip2Params
 
 __all__ = ["VesselSimulation"]
 

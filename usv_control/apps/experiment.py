@@ -24,7 +24,7 @@ from usv_control.config.scenario import ABLATIONS, ReferencePipeline, Scenario
 from usv_control.control.bounds import total_time_bound
 from usv_control.control.controllers import ControllerConfig, make_controller
 from usv_control.control.trajectories import Reference, SampledReference, sample_poses
-from usv_sim.cybership2 import parameter_set
+from usv_sim.parameters import parameter_set
 from usv_sim.simulation import VesselSimulation
 
 __all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate", "summarise",

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
-from usv_control.bags.bagio import read_bag
 from usv_control.bags.info import BagError, open_bag_file
+from usv_control.bags.reader import read_bag
 
 __all__ = ["FORMATS", "export_bag", "flatten_message"]
 

@@ -16,13 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from usv_control.bags.bagio import (
-    BagError,
-    jazzy_typestore,
-    locate_mcap,
-    metadata_topics,
-    scan_mcap,
-)
+from usv_control.bags.errors import BagError
+from usv_control.bags.layout import locate_mcap, metadata_topics
+from usv_control.bags.scan import scan_mcap
+from usv_control.bags.typestore import jazzy_typestore
 
 __all__ = ["BagError", "BagSummary", "TopicStats", "format_summary", "open_bag_file",
            "summarize_bag"]
@@ -162,7 +159,7 @@ def summarize_bag(path: str | Path) -> BagSummary:
     notes = []
     if not closed:
         notes.append("the bag was not closed (recorder killed?): read up to its last complete "
-                     "chunk; `usv_control.bags.bagio.recover_bag` rewrites it as a closed bag")
+                     "chunk; `usv_control.bags.recovery.recover_bag` rewrites it as a closed bag")
     if not per_topic:
         raise BagError(f"{mcap}: no readable message (empty or truncated before the first "
                        "complete chunk)")

@@ -21,17 +21,14 @@ from typing import Any
 import numpy as np
 
 from usv_control.analysis.runlog import RunLog
-from usv_control.bags.bagio import read_bag
+from usv_control.bags.reader import read_bag
 from usv_control.control.trajectories import SampledReference
-from usv_msgs_py.messages import (
-    InvalidMessage,
-    array_from_vector3,
-    reference_from_path,
-    state_from_odometry,
-    tau_from_wrench,
-    tau_from_wrench_stamped,
-    time_to_nanoseconds,
-)
+from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.odometry import state_from_odometry
+from usv_msgs_py.path import reference_from_path
+from usv_msgs_py.stamps import time_to_nanoseconds
+from usv_msgs_py.vector3 import array_from_vector3
+from usv_msgs_py.wrench import tau_from_wrench, tau_from_wrench_stamped
 from usv_sim.kinematics import wrap_angle
 
 __all__ = ["BagContentError", "TOPICS", "runlog_from_bag"]

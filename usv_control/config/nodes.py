@@ -25,7 +25,7 @@ from usv_control.control.trajectories import (
     waypoint_reference,
 )
 from usv_control.params import ParamError, ParamSpec, build, param, specs_of
-from usv_sim.cybership2 import PARAMETER_SETS
+from usv_sim.parameters import PARAMETER_SETS
 
 __all__ = [
     "ControllerNodeConfig", "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode", "SimulatorConfig",

@@ -4,7 +4,7 @@ A small, self-contained stand-in for ``ros2 bag record`` (which the PyPI ROS whe
 
 * discovers topics every ``discovery_period_s`` and subscribes to each wanted topic once it
   has a publisher, with a QoS that matches every offering publisher (see
-  :func:`usv_control.bags.bagio.choose_subscription_qos`); re-subscribes if a publisher that the
+  :func:`usv_control.bags.qos.choose_subscription_qos`); re-subscribes if a publisher that the
   subscription cannot match appears later;
 * subscribes with ``raw=True`` and writes the CDR bytes unchanged, stamped with the node
   clock's ``now()`` at reception (ROS time: wall clock, or ``/clock`` with ``use_sim_time``);
@@ -57,17 +57,14 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from usv_control.bags.bagio import (
-    DEFAULT_CHUNK_SIZE,
-    MAX_CHUNK_SIZE,
-    MIN_CHUNK_SIZE,
-    BagWriter,
+from usv_control.bags.qos import (
     SubscriptionQos,
     choose_subscription_qos,
     incompatible_offers,
     qos_to_yaml,
-    select_topics,
 )
+from usv_control.bags.topics import select_topics
+from usv_control.bags.writer import DEFAULT_CHUNK_SIZE, MAX_CHUNK_SIZE, MIN_CHUNK_SIZE, BagWriter
 from usv_msgs_py.registry import message_class
 
 __all__ = ["Recorder", "main", "offered_qos", "subscription_profile"]
@@ -112,7 +109,7 @@ def subscription_profile(choice: SubscriptionQos) -> QoSProfile:
     """Build the rclpy QoS profile of a recorder subscription.
 
     Args:
-        choice: Result of :func:`usv_control.bags.bagio.choose_subscription_qos`.
+        choice: Result of :func:`usv_control.bags.qos.choose_subscription_qos`.
 
     Returns:
         A keep-last profile with the chosen depth, reliability and durability.

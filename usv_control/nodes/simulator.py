@@ -40,16 +40,13 @@ from usv_control.config.nodes import (
 )
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import ParamError
-from usv_msgs_py.messages import (
-    InvalidMessage,
-    odometry_from_state,
-    seconds_to_time,
-    tau_from_wrench,
-    vector3_stamped_from_array,
-    wrench_stamped_from_tau,
-)
+from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.odometry import odometry_from_state
 from usv_msgs_py.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, ODOMETRY_PUBLISHER_QOS
-from usv_sim.cybership2 import parameter_set
+from usv_msgs_py.stamps import seconds_to_time
+from usv_msgs_py.vector3 import vector3_stamped_from_array
+from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
+from usv_sim.parameters import parameter_set
 from usv_sim.simulation import VesselSimulation
 
 __all__ = ["SimulatorNode", "main"]

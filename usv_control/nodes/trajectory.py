@@ -23,7 +23,7 @@ from usv_control.config.nodes import (
 )
 from usv_control.control.trajectories import sample_poses
 from usv_control.nodes.common import ParameterSet, run_node
-from usv_msgs_py.messages import path_from_reference
+from usv_msgs_py.path import path_from_reference
 from usv_msgs_py.qos import PATH_QOS
 
 __all__ = ["TrajectoryNode", "main"]

@@ -29,7 +29,7 @@ from usv_control.control.controllers.ftfosmc import (
 from usv_control.control.controllers.terminal_smc import Afntsmc, AfntsmcGains, Nftsmc, NftsmcGains
 from usv_control.control.rbf import RbfConfig
 from usv_control.params import ParamError, ParamSpec, build, specs_of
-from usv_sim.cybership2 import PARAMETER_SETS, parameter_set
+from usv_sim.parameters import PARAMETER_SETS, parameter_set
 
 __all__ = [
     "CONTROLLER_NAMES", "AdaptSignal", "Afntsmc", "AfntsmcGains", "CommonOptions",

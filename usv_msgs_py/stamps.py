@@ -1,0 +1,105 @@
+"""Conversions between seconds, integer nanoseconds and ``builtin_interfaces/Time``.
+
+Stamps are non-negative (simulation or Unix time). Reading a stamp is exact in integer
+nanoseconds; writing one rounds the exact binary value of the float seconds to the nearest
+nanosecond. Needs ``builtin_interfaces``; the reader raises
+:class:`~usv_msgs_py.conventions.InvalidMessage`.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+from builtin_interfaces.msg import Time
+
+from usv_msgs_py.conventions import InvalidMessage
+
+__all__ = [
+    "NS_PER_S",
+    "seconds_to_nanoseconds",
+    "seconds_to_time",
+    "time_to_nanoseconds",
+    "time_to_seconds",
+]
+
+
+#: Nanoseconds per second.
+NS_PER_S = 1_000_000_000
+_INT32_MAX = 2**31 - 1
+
+
+def time_to_nanoseconds(stamp: Time) -> int:
+    """Exact integer nanoseconds of a ``builtin_interfaces/Time``.
+
+    Args:
+        stamp: the time stamp.
+
+    Returns:
+        ``sec * 1e9 + nanosec`` as a Python int [ns].
+
+    Raises:
+        InvalidMessage: if ``sec`` is negative or ``nanosec`` is not in ``[0, 1e9)``.
+    """
+    sec, nsec = int(stamp.sec), int(stamp.nanosec)
+    if sec < 0:
+        raise InvalidMessage(f"negative time stamp sec={sec}")
+    if not 0 <= nsec < NS_PER_S:
+        raise InvalidMessage(f"time stamp nanosec={nsec} not in [0, 1e9)")
+    return sec * NS_PER_S + nsec
+
+
+def time_to_seconds(stamp: Time) -> float:
+    """Seconds of a ``builtin_interfaces/Time`` as the float nearest to the exact value.
+
+    Note that a float holds ~0.24 us resolution at Unix-epoch times (~1.7e9 s); simulation
+    times near 0 are exact to the nanosecond.
+
+    Args:
+        stamp: the time stamp.
+
+    Returns:
+        Time [s].
+
+    Raises:
+        InvalidMessage: if ``sec`` is negative or ``nanosec`` is not in ``[0, 1e9)``.
+    """
+    # int / int true division is correctly rounded in Python.
+    return time_to_nanoseconds(stamp) / NS_PER_S
+
+
+def seconds_to_nanoseconds(t: float) -> int:
+    """Exact integer nanoseconds of ``t`` [s], rounded half-even on its binary value.
+
+    Raises:
+        ValueError: if ``t`` is negative or not finite.
+    """
+    t_f = float(t)
+    if not math.isfinite(t_f):
+        raise ValueError(f"time must be finite, got {t_f}")
+    if t_f < 0.0:
+        raise ValueError(f"time must be non-negative, got {t_f}")
+    # Exact: Fraction holds the binary value of t; round() is round-half-even on it.
+    return round(Fraction(t_f) * NS_PER_S)
+
+
+def seconds_to_time(t: float) -> Time:
+    """Convert seconds to a ``builtin_interfaces/Time``, rounded to the nearest nanosecond.
+
+    The rounding is done on the exact binary value of ``t`` (no ``t * 1e9`` float product),
+    so e.g. ``1e9 + 0.25`` gives ``sec=1000000000, nanosec=250000000``.
+
+    Args:
+        t: time [s], finite and non-negative.
+
+    Returns:
+        The stamp, with ``0 <= nanosec < 1e9``.
+
+    Raises:
+        ValueError: if ``t`` is negative, not finite, or beyond the int32 ``sec`` range.
+    """
+    total = seconds_to_nanoseconds(t)
+    sec, nsec = divmod(total, NS_PER_S)
+    if sec > _INT32_MAX:
+        raise ValueError(f"time {t} s overflows builtin_interfaces/Time.sec (int32)")
+    return Time(sec=int(sec), nanosec=int(nsec))
