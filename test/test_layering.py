@@ -1,7 +1,7 @@
 """The package layering, read from the source: every import (also inside functions) is checked.
 
 Layers of ``usv_control``, lowest first; a module may import its own layer and those below it,
-plus ``usv_sim`` and ``usv_msgs_py`` (see ``usv_control/__init__.py`` and
+plus ``usv_sim`` and, from ``bags`` up, ``usv_msgs_py`` (see ``usv_control/__init__.py`` and
 ``docs/architecture.md``). The pure core (``params``, ``control``, ``analysis``, ``config``) and
 ``usv_sim`` import no ROS at all; ``usv_sim`` and ``usv_msgs_py`` never import ``usv_control``.
 """
@@ -84,8 +84,9 @@ def violations(name: str, imported: set[str]) -> list[str]:
             found.append(f"{name} imports {mod}: {top} never imports usv_control")
         if top == "usv_sim" and (root == "usv_msgs_py" or is_ros(mod)):
             found.append(f"{name} imports {mod}: usv_sim is pure numpy")
-        if own in CORE and (is_ros(mod) or root in BAG_ROOTS):
-            found.append(f"{name} imports {mod}: the core ({own}) imports no ROS and no bags")
+        if own in CORE and (is_ros(mod) or root in BAG_ROOTS or root == "usv_msgs_py"):
+            found.append(f"{name} imports {mod}: the core ({own}) imports no ROS, no bags "
+                         "and no message conversions")
         if own == "bags" and root == "rclpy" and name != "usv_control.bags.replay":
             found.append(f"{name} imports {mod}: in bags only the replay talks to ROS")
         theirs = layer(mod)
@@ -110,6 +111,7 @@ def test_every_module_is_in_a_layer_and_imports_downwards():
     ("usv_control.analysis.metrics", {"rclpy.node"}, "no ROS"),
     ("usv_control.config.nodes", {"geometry_msgs.msg"}, "no ROS"),
     ("usv_control.control.fractional", {"rosbags.highlevel"}, "no bags"),
+    ("usv_control.analysis.plots", {"usv_msgs_py.frames"}, "no message conversions"),
     ("usv_control.nodes.controller", {"usv_control.apps.demo"}, "higher one"),
     ("usv_control.bags.info", {"rclpy"}, "only the replay"),
     ("usv_sim.cybership2", {"usv_control.params"}, "never imports usv_control"),

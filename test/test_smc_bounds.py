@@ -1,4 +1,4 @@
-"""Sliding-mode primitives (spec §4.2) and the fixed-time bounds (spec §5)."""
+"""Sliding-mode primitives and the fixed-time bounds (docs/paper.md#fixed-time-bound)."""
 
 import math
 

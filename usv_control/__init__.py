@@ -1,7 +1,8 @@
 """usv_control: fixed-time fractional-order sliding mode tracking for USVs on ROS 2.
 
-Layers, lowest first (each may import only those above it in this list, ``usv_sim`` and
-``usv_msgs_py``; ``test/test_layering.py`` enforces it, ``docs/architecture.md`` draws it):
+Layers, lowest first (each may import only those above it in this list and ``usv_sim``; from
+``bags`` on also ``usv_msgs_py``; ``test/test_layering.py`` enforces it, ``docs/architecture.md``
+draws it):
 
 * ``params``    declared parameters (description, range) used by every layer;
 * ``control``   the laws: fractional operators, RBF estimator, controllers, references, bounds;

@@ -1,11 +1,11 @@
-# The paper's simulation study (spec §3-§10): CyberShip II, eq. 48 disturbance, Table 3 gains.
+# The paper's simulation study (docs/paper.md): CyberShip II, eq. 48 disturbance, Table 3 gains.
 # One file in the ROS 2 parameter-file layout: each node reads its own section
 # (ros2 run usv_control <exe> --ros-args --params-file paper.yaml), and `usv experiment`
 # reads them all. Positions and headings here are world NED (x north, y east, psi clockwise
 # from north), as in the paper; messages on the wire are ENU/FLU (REP-103).
 usv_simulator:
   ros__parameters:
-    parameter_set: B_completed        # spec "Set B-completed", x_g = 0.046 m
+    parameter_set: B_completed        # x_g = 0.046 m: docs/paper.md#parameter-sets
     disturbance_scale: 1.0            # eq. 48, body frame
     initial_pose_ned: [0.0, 0.0, 0.0]
     initial_velocity: [0.0, 0.0, 0.0]
@@ -13,7 +13,7 @@ usv_simulator:
 
 usv_trajectory:
   ros__parameters:
-    shape: circle                     # the paper gives no trajectory: spec §3 proposal
+    shape: circle                     # the paper gives none: docs/paper.md#reference-trajectory
     origin_ned: [0.1, 0.1]            # x_r(0) = [0.1, 0.1, 0]
     ramp_time_s: 2.0
     circle_radius_m: 2.0
@@ -39,7 +39,7 @@ usv_controller:
       m3: 1.6666666666666667
       m4: 0.7777777777777778
     ftfosmc_options:
-      reading: R1                     # d = 1 + vartheta (spec §4.3)
+      reading: R1                     # d = 1 + vartheta (docs/paper.md#fractional-order-readings)
       initialisation: caputo
       reaching_exponents: switching
       boundary_layer: 0.0
@@ -55,7 +55,7 @@ usv_controller:
       leakage: 0.01
       weight_max: 5.0
       law: integer
-    afntsmc:                          # Table 3 (+ spec §7.1 adaptive law)
+    afntsmc:                          # Table 3 (+ adaptive law, docs/paper.md#afntsmc)
       alpha_s: 0.2
       beta_s: 0.2
       m1: 5.0

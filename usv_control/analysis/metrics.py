@@ -1,4 +1,4 @@
-"""Comparison metrics of a tracking run (spec §9), pure numpy/scipy.
+"""Comparison metrics of a tracking run (docs/paper.md#metrics), pure numpy/scipy.
 
 The array functions work on any time series, also on logs recorded on a real vessel without
 ground truth. :func:`compute_metrics` applies them to a
@@ -282,7 +282,7 @@ def to_jsonable(obj: Any) -> Any:
 
 def compute_metrics(log: RunLog, position_band: float = 0.01, heading_band: float = 0.01,
                     steady_window_s: float = 10.0, f_cut: float = 1.0) -> dict:
-    """All comparison metrics of spec §9 for one run.
+    """All comparison metrics (docs/paper.md#metrics) for one run.
 
     Args:
         log: The run.

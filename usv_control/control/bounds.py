@@ -1,4 +1,6 @@
-"""Fixed-time convergence bounds of the paper (eq. 24, 27, 36 and 47), spec §5.
+"""Fixed-time convergence bounds of the paper (eq. 24, 27, 36 and 47).
+
+Derivation: docs/paper.md#fixed-time-bound.
 
 With Table 3 they give 2.86 s (reaching, eq. 27) + 13.00 s (sliding, eq. 34-36) = 15.86 s
 (eq. 24), not the 0.55 s the paper quotes; eq. 47 gives ``5.217 / phi`` s with an unspecified

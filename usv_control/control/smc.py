@@ -1,9 +1,10 @@
 """Sliding-mode building blocks shared by all controllers (element-wise on per-axis arrays).
 
-Notation of spec §4.2: ``sig^p(x) = |x|^p sign(x)``, ``sat(x) = clip(x, -1, 1)``. The
-``PatchedPower`` functions are the paper's lambda_i (eq. 18-19) with ``|e|`` restored: a
-switching-exponent power away from zero and a C^1 quadratic patch inside ``|e| <= eps`` that
-keeps the derivative bounded (non-singular surfaces).
+Notation (docs/paper.md#sliding-mode-primitives): ``sig^p(x) = |x|^p sign(x)``,
+``sat(x) = clip(x, -1, 1)``. The ``PatchedPower`` functions are the paper's lambda_i
+(eq. 18-19) with ``|e|`` restored: a switching-exponent power away from zero and a C^1
+quadratic patch inside ``|e| <= eps`` that keeps the derivative bounded (non-singular
+surfaces).
 """
 
 from __future__ import annotations

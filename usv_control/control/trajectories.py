@@ -1,7 +1,7 @@
 """Reference trajectories ``x_r(t) = [x, y, psi]`` (world NED) with two time derivatives.
 
-The paper never gives its trajectory (spec §1). The default is the spec's proposal: a circle
-entered from rest with the heading along the tangent, so ``x_r(0) = [0.1, 0.1, 0]`` and
+The paper never gives its trajectory (docs/paper.md#reference-trajectory). The default is a
+circle entered from rest with the heading along the tangent, so ``x_r(0) = [0.1, 0.1, 0]`` and
 ``x_r_dot(0) = 0`` as the paper's §4 requires. Every shape is a planar curve ``p(theta)``
 travelled with the ramped phase ``theta(t) = w (t - t_c (1 - exp(-t/t_c)))``; the heading is
 the tangent direction ``atan2(p_y', p_x')`` (well defined at rest, from the curve itself),
@@ -121,7 +121,9 @@ class _CurveReference(Reference):
 
 
 class Circle(_CurveReference):
-    """Circle of radius ``radius`` [m] started at ``origin`` heading north (spec §3).
+    """Circle of radius ``radius`` [m] started at ``origin`` heading north.
+
+    Derivation: docs/paper.md#ramped-circle.
 
     ``p = origin + R [sin theta, 1 - cos theta]``, heading ``psi = theta`` (unwrapped), so
     the vessel turns clockwise seen from above in NED (towards east). Defaults: ``R = 2 m``,

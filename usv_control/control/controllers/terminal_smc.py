@@ -1,4 +1,4 @@
-"""The paper's baselines: AFNTSMC and NFTSMC (standard forms of spec §7, integer order).
+"""The paper's baselines: AFNTSMC and NFTSMC (standard forms, docs/paper.md#baselines).
 
 Both use the surface ``s = e_dot + alpha_s sig^p(e) + beta_s phi_q(e)`` (``phi_q`` is the
 C^1-patched ``sig^q``, as in eq. 18-19) and the control
@@ -23,7 +23,7 @@ from usv_control.control.controllers.base import CommonOptions, TrackingControll
 from usv_control.control.rbf import RbfConfig
 from usv_control.control.smc import PatchedPower, sat
 from usv_control.params import param
-from usv_sim.cybership2 import CyberShip2Params
+from usv_sim.parameters import CyberShip2Params
 
 __all__ = ["Afntsmc", "AfntsmcGains", "Nftsmc", "NftsmcGains"]
 
@@ -36,7 +36,7 @@ def _ratio(num: float, den: float, label: str) -> float:
 
 @dataclass(frozen=True)
 class AfntsmcGains:
-    """Table 3 gains of AFNTSMC plus the adaptive-gain law (spec §7.1)."""
+    """Table 3 gains of AFNTSMC plus the adaptive-gain law (docs/paper.md#afntsmc)."""
 
     alpha_s: float = param(0.2, "surface gain on sig^(m1/n1) [1/s]", 0.0, 100.0, open_low=True)
     beta_s: float = param(0.2, "surface gain on phi_(q1/p1) [1/s]", 0.0, 100.0, open_low=True)
@@ -116,7 +116,7 @@ class _TerminalSmc(TrackingController):
 
 
 class Afntsmc(_TerminalSmc):
-    """Adaptive fast non-singular terminal SMC (baseline, spec §7.1)."""
+    """Adaptive fast non-singular terminal SMC (baseline, docs/paper.md#afntsmc)."""
 
     name = "afntsmc"
 
@@ -141,7 +141,7 @@ class Afntsmc(_TerminalSmc):
 
 
 class Nftsmc(_TerminalSmc):
-    """Non-singular fixed-time terminal SMC (baseline, spec §7.2)."""
+    """Non-singular fixed-time terminal SMC (baseline, docs/paper.md#nftsmc)."""
 
     name = "nftsmc"
 
