@@ -1,4 +1,4 @@
-"""Controllers: start-up values of spec §4.7, plant inversion, options, closed loops."""
+"""Controllers: start-up values (docs/paper.md#initialisation), inversion, options, loops."""
 
 import numpy as np
 import pytest
@@ -16,7 +16,6 @@ from usv_control.control.trajectories import Circle
 from usv_control.params import ParamError
 from usv_sim.cybership2 import CyberShip2
 from usv_sim.disturbance import PaperDisturbance
-from usv_sim.kinematics import rotation, skew_yaw
 
 DT = 1e-3
 REF = Circle()
@@ -28,15 +27,15 @@ def first_command(**values):
     return c.step(0.0, np.zeros(3), np.zeros(3), r.x_r, r.x_r_dot, r.x_r_ddot)
 
 
-def test_start_up_command_matches_spec_section_4_7():
-    # literal RL initialisation gives the impulsive start the spec measured
+def test_start_up_command_matches_the_documented_values():
+    # literal RL initialisation gives an impulsive start (docs/paper.md#initialisation)
     rl_r1 = first_command(**{"ftfosmc_options.initialisation": "rl"})
     assert rl_r1 == pytest.approx([12764, 16718, 542], rel=2e-3)
     rl_r2 = first_command(**{"ftfosmc_options.initialisation": "rl",
                              "ftfosmc_options.reading": "R2"})
     assert rl_r2 == pytest.approx([1.32e5, 1.73e5, 5.6e3], rel=1e-2)
     caputo = first_command()
-    assert caputo == pytest.approx([2.6, 0.06, 0.14], abs=0.025)  # spec gives 2 digits
+    assert caputo == pytest.approx([2.6, 0.06, 0.14], abs=0.025)  # M x_r_ddot(0), 2 digits
 
 
 def closed_loop(config: ControllerConfig, duration: float, disturbance_scale: float = 1.0):
@@ -55,24 +54,63 @@ def closed_loop(config: ControllerConfig, duration: float, disturbance_scale: fl
     return c, np.array(errors), np.array(taus)
 
 
+def world_velocity(eta, nu):
+    """``R(psi) nu`` written out (world NED), independent of the code under test."""
+    c, s = np.cos(eta[2]), np.sin(eta[2])
+    return np.array([c * nu[0] - s * nu[1], s * nu[0] + c * nu[1], nu[2]])
+
+
+def plant_world_acceleration(plant, eta, nu, tau):
+    """``d/dt (R(psi) nu) = S(r) R nu + R nu_dot`` with the plant's ``nu_dot`` (no disturbance).
+
+    ``S(r) R nu = [-r y_dot, r x_dot, 0]`` is ``dR/dt nu`` (``psi_dot = r``), written out here.
+    """
+    _, nu_dot = plant.state_derivative(eta, nu, tau)
+    x2 = world_velocity(eta, nu)
+    return np.array([-nu[2] * x2[1], nu[2] * x2[0], 0.0]) + world_velocity(eta, nu_dot)
+
+
+def integrated_world_acceleration(plant, eta, nu, tau, h=1e-5):
+    """``d/dt (R(psi) nu)`` by a central difference of RK4 steps of ``+-h`` [s].
+
+    Truncation error ``h^2/6 |d^3 x2/dt^3|``: ~2e-9 at the baselines' commands, and ~5e-7
+    of ``max |x2_dot|`` at FTFOSMC's largest (|a_cmd| ~ 8e4 after jumps between random states).
+    """
+    eta_p, nu_p = plant.rk4_step(eta, nu, tau, h)
+    eta_m, nu_m = plant.rk4_step(eta, nu, tau, -h)
+    return (world_velocity(eta_p, nu_p) - world_velocity(eta_m, nu_m)) / (2.0 * h)
+
+
 @pytest.mark.parametrize("kind", ["rbf_ftfosmc", "ftfosmc", "afntsmc", "nftsmc"])
 def test_inversion_gives_commanded_world_acceleration(kind):
-    """On the nominal plant, x1_ddot = a_cmd + f_u for every controller."""
-    plant = CyberShip2()
-    c = make_controller(controller_config({"controller": kind}), DT)
+    """Nominal model = plant, no disturbance: the plant accelerates as commanded.
+
+    The plant's world acceleration ``eta_ddot`` under the controller's ``tau`` comes from the
+    plant's ``nu_dot`` (and, as a check of that formula, from integrating the plant). Even
+    without a disturbance it contains the plant's own ``f_u`` (C and D act), which is its
+    acceleration under ``tau = 0`` less ``S(r) R nu``. ``eta_ddot - f_u`` must be the
+    controller's ``a_cmd`` (for the baselines, ``a_cmd`` is checked by hand in
+    test_baselines.py).
+    """
+    plant = CyberShip2()  # the default plant, set B_completed
+    c = make_controller(controller_config({"controller": kind,
+                                           "nominal_model": "B_completed"}), DT)
     rng = np.random.default_rng(3)
-    dist = PaperDisturbance()
+    worst = 0.0
     for k in range(50):
         eta = rng.normal(0, [0.3, 0.3, 1.0])
         nu = rng.normal(0, [0.2, 0.1, 0.2])
         r = REF.sample(k * 0.1)
         tau = c.step(k * DT, eta, nu, r.x_r, r.x_r_dot, r.x_r_ddot)
-        delta = dist(k * DT)
-        _, nu_dot = plant.state_derivative(eta, nu, tau, delta)
-        R = rotation(eta[2])
-        x1_ddot = skew_yaw(nu[2]) @ R @ nu + R @ nu_dot
-        f_u = plant.lumped_uncertainty(eta, nu, delta)
-        assert x1_ddot == pytest.approx(c.state.acceleration + f_u, abs=1e-9)
+        x2 = world_velocity(eta, nu)
+        kinematic = np.array([-nu[2] * x2[1], nu[2] * x2[0], 0.0])
+        f_u = plant_world_acceleration(plant, eta, nu, np.zeros(3)) - kinematic
+        x1_ddot = plant_world_acceleration(plant, eta, nu, tau)
+        assert x1_ddot - f_u == pytest.approx(c.state.acceleration, rel=1e-9, abs=1e-9)
+        fd_error = np.abs(integrated_world_acceleration(plant, eta, nu, tau) - x1_ddot).max()
+        assert fd_error <= 1e-5 * np.abs(x1_ddot).max() + 1e-6
+        worst = max(worst, float(np.abs(kinematic).max()))
+    assert worst > 0.02  # S(r) R nu is far above the tolerance, so its sign is tested
 
 
 def test_model_compensation_cancels_known_dynamics():
@@ -117,7 +155,8 @@ def test_rbf_ftfosmc_tracks_and_rejects_the_disturbance():
     planar = np.linalg.norm(err[:, :2], axis=1)
     outside = np.nonzero(planar > 0.01)[0]
     settle = (outside[-1] + 1) * DT
-    assert 1.0 < settle < 3.0  # the eps patch makes the last decade exponential (spec §4.7)
+    # the eps patch makes the last decade exponential (docs/paper.md#closed-loop-consequences)
+    assert 1.0 < settle < 3.0
     assert np.abs(err[-5000:]).max() < 2e-3
     assert np.isfinite(c.state.f_hat).all()
 
@@ -182,3 +221,12 @@ def test_config_refuses_unknown_and_out_of_range_values():
     config = controller_config({"controller": "nftsmc", "compensation": "rbf"})
     assert config.common.compensation is Compensation.RBF
     assert make_controller(config, DT).estimator is not None
+
+
+@pytest.mark.parametrize(("reading", "order"), [("R1", -0.7), ("R2", -1.7)])
+def test_eq44_weight_law_uses_the_controllers_fractional_order(reading, order):
+    """The literal weight law integrates with D^{d-2}: d = 1.3 (R1) or 0.3 (R2)."""
+    c = make_controller(controller_config({"ftfosmc_options.reading": reading,
+                                           "rbf.law": "fractional_eq44"}), DT)
+    assert c.estimator is not None
+    assert c.estimator.fractional_order == pytest.approx(order)

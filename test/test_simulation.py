@@ -1,5 +1,7 @@
 """VesselSimulation: the stateful plant shared by the offline runner and the node."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -41,8 +43,38 @@ def test_commands_are_validated_and_reset_restores_start():
 
 
 def test_ground_truth_is_the_plant_lumped_uncertainty():
-    sim = VesselSimulation(nu0=(0.3, -0.1, 0.2))
-    sim.advance(0.1)
-    expected = CyberShip2().lumped_uncertainty(sim.eta, sim.nu, PaperDisturbance()(0.1))
-    assert sim.lumped_uncertainty() == pytest.approx(expected, abs=1e-15)
+    """``f_u`` as defined by ``x1_ddot = S(r) x2 + R M^-1 tau + f_u`` (x2 = R nu).
+
+    Definition: docs/paper.md#lumped-uncertainty.
+
+    ``x1_ddot`` is measured on the simulated trajectory under a known held ``tau`` by a central
+    difference of ``x2`` over one RK4 step ``h`` either side. Its error is
+    ``h^2/6 |d^3 x2/dt^3|`` (measured 1.5e-8 at h = 1e-3 and 1.5e-10 at h = 1e-4: it scales
+    as h^2), so 1e-8 at h = 1e-4 leaves a 60x margin; getting ``delta`` one step late would
+    already move ``f_u`` by ~2e-6.
+    """
+    h = 1e-4
+    # inertia of set B_completed written out (m - X_udot, m - Y_vdot, m xg, Iz - N_rdot)
+    M = np.array([[25.8, 0.0, 0.0], [0.0, 33.8, 23.8 * 0.046], [0.0, 23.8 * 0.046, 2.76]])
+    tau = np.array([1.5, -0.8, 0.4])
+    sim = VesselSimulation(step_s=h, eta0=(0.5, -0.3, 0.7), nu0=(0.3, -0.1, 0.2))
+    sim.set_command(tau)
+
+    def x2():
+        c, s = math.cos(sim.eta[2]), math.sin(sim.eta[2])
+        u, v, r = sim.nu
+        return np.array([c * u - s * v, s * u + c * v, r])
+
+    sim.advance(1.0 - h)
+    before = x2()
+    sim.advance(h)
+    assert sim.t == pytest.approx(1.0)
+    psi, r, now, f_u = sim.eta[2], sim.nu[2], x2(), sim.lumped_uncertainty()
+    sim.advance(h)
+    x1_ddot = (x2() - before) / (2.0 * h)
+    R = np.array([[math.cos(psi), -math.sin(psi), 0.0], [math.sin(psi), math.cos(psi), 0.0],
+                  [0.0, 0.0, 1.0]])
+    expected = x1_ddot - np.array([-r * now[1], r * now[0], 0.0]) - R @ np.linalg.solve(M, tau)
+    assert f_u == pytest.approx(expected, abs=1e-8)
+    assert np.abs(f_u).max() > 0.05  # not trivially small: damping and eq. 48 act
     assert sim.healthy

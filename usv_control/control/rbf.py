@@ -1,4 +1,6 @@
-"""RBF neural-network estimate of the lumped uncertainty ``f_u`` (paper §3.3, spec §6).
+"""RBF neural-network estimate of the lumped uncertainty ``f_u`` (paper §3.3).
+
+Reading and choices: docs/paper.md#rbf-estimator.
 
 One network per world axis ``i in (x, y, psi)`` with input ``[e_i, e_dot_i]``, Gaussian nodes
 ``h_j = exp(-||x - c_j||^2 / (2 b^2))`` (the ``2b^2`` form; ``b^2`` selectable) and output
@@ -6,7 +8,8 @@ One network per world axis ``i in (x, y, psi)`` with input ``[e_i, e_dot_i]``, G
 
 Weight laws:
 
-* ``integer`` (default, spec §6.2): ``W <- Proj_{||W||<=W_max}(W + dt Gamma (a h - sigma_w W))``
+* ``integer`` (default, docs/paper.md#weight-laws):
+  ``W <- Proj_{||W||<=W_max}(W + dt Gamma (a h - sigma_w W))``
   with the adaptation signal ``a`` the integer surface ``sigma = e_dot + g(e)`` (or ``s``).
   An under-estimate of ``f_u`` drives the signal positive, so ``+Gamma a h`` is the correct
   sign (the paper's eq. 41 ``+f_hat`` is a sign error).
@@ -92,7 +95,7 @@ class RbfEstimator:
         self.dt = dt
         self.centers = np.linspace(config.center_min, config.center_max, config.nodes)
         self._inv_width = 1.0 / ((2.0 if config.two_b_squared else 1.0) * config.width**2)
-        self._fractional_order = fractional_order
+        self.fractional_order = fractional_order
         self._memory = memory
         self.reset()
 
@@ -101,7 +104,7 @@ class RbfEstimator:
         self.weights = np.zeros((3, self.config.nodes))
         self._integral = None
         if self.config.law is WeightLaw.FRACTIONAL_EQ44:
-            self._integral = make_operator(self._fractional_order, self.dt, self._memory,
+            self._integral = make_operator(self.fractional_order, self.dt, self._memory,
                                            Initialisation.RL)
 
     def basis(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:

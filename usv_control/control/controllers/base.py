@@ -7,8 +7,8 @@ command ``tau = [X N, Y N, N N m]``. ``step`` must be called once per control pe
 (the fractional operators and adaptive laws assume a fixed rate).
 
 All controllers design a virtual world-frame acceleration ``a_cmd`` per axis and map it to the
-body with the nominal inertia, ``tau = M R(psi)^T (a_cmd - S(r) R(psi) nu)`` (spec §4.4), so
-that on the nominal plant ``x1_ddot = a_cmd + f_u``.
+body with the nominal inertia, ``tau = M R(psi)^T (a_cmd - S(r) R(psi) nu)``, so that on the
+nominal plant ``x1_ddot = a_cmd + f_u`` (docs/paper.md#control-law).
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ import numpy as np
 
 from usv_control.control.rbf import RbfConfig, RbfEstimator
 from usv_control.params import param
-from usv_sim.cybership2 import CyberShip2, CyberShip2Params
+from usv_sim.cybership2 import CyberShip2
+from usv_sim.parameters import CyberShip2Params
 
 __all__ = ["Compensation", "CommonOptions", "ControllerState", "TrackingController"]
 
@@ -38,7 +39,7 @@ class Compensation(enum.Enum):
 
     NONE = "none"    # f_hat = 0
     MODEL = "model"  # f_hat = -R M^-1 (C + D) nu from the nominal model (delta unknown)
-    RBF = "rbf"      # RBF network estimate (spec §6)
+    RBF = "rbf"      # RBF network estimate (docs/paper.md#rbf-estimator)
 
 
 @dataclass(frozen=True)
@@ -87,12 +88,15 @@ class TrackingController(abc.ABC):
         options: Shared options.
         model: Nominal vessel parameters used for the inversion and model compensation.
         rbf: RBF settings (used when ``options.compensation`` is RBF).
+        rbf_order: Order ``d - 2`` of the RBF's eq. 44 operator (``rbf.law: fractional_eq44``
+            only); FTFOSMC passes its own ``d - 2``, the integer-order baselines keep -0.7.
     """
 
     name = "controller"
 
     def __init__(self, dt: float, options: CommonOptions | None = None,
-                 model: CyberShip2Params | None = None, rbf: RbfConfig | None = None) -> None:
+                 model: CyberShip2Params | None = None, rbf: RbfConfig | None = None,
+                 rbf_order: float = -0.7) -> None:
         if not (math.isfinite(dt) and dt > 0.0):
             raise ValueError(f"dt must be a positive number of seconds, got {dt}")
         self.dt = dt
@@ -104,7 +108,7 @@ class TrackingController(abc.ABC):
         self._limited = bool(np.isfinite(self._limits).any())
         self.estimator: RbfEstimator | None = None
         if self.options.compensation is Compensation.RBF:
-            self.estimator = RbfEstimator(rbf or RbfConfig(), dt)
+            self.estimator = RbfEstimator(rbf or RbfConfig(), dt, fractional_order=rbf_order)
         self.state: ControllerState | None = None
         self.steps = 0
 

@@ -1,6 +1,6 @@
 """Fixed-time fractional-order sliding mode control (FTFOSMC), with or without the RBF term.
 
-Consistent form of the paper's eq. 17, 22, 23 and 41 (spec §4):
+Consistent form of the paper's eq. 17, 22, 23 and 41 (docs/paper.md#control-law):
 
 * surface ``s = D^{a1} e + D^{a2} g(e)`` with ``g = alpha_s lambda_1(e) + beta_s lambda_2(e)``;
 * reaching law ``rho(s) = -alpha_r sig^{zeta_3}(s) - beta_r sig^{zeta_4}(s)``;
@@ -8,7 +8,7 @@ Consistent form of the paper's eq. 17, 22, 23 and 41 (spec §4):
 
 with ``(a1, a2, a3) = (d - 1, d - 2, 2 - d)`` and the order ``d = 1 + vartheta`` (reading R1,
 default: ``s = I^{0.7} (e_dot + g)``) or ``d = vartheta`` (reading R2, the literal one). The
-RBF network adapts on the integer surface ``sigma = e_dot + g`` (spec §6.2).
+RBF network adapts on the integer surface ``sigma = e_dot + g`` (docs/paper.md#weight-laws).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from usv_control.control.fractional import Initialisation, MemoryKind, make_oper
 from usv_control.control.rbf import RbfConfig
 from usv_control.control.smc import PatchedPower
 from usv_control.params import param
-from usv_sim.cybership2 import CyberShip2Params
+from usv_sim.parameters import CyberShip2Params
 
 __all__ = ["Ftfosmc", "FtfosmcGains", "FtfosmcOptions", "ReachingExponents", "Reading"]
 
@@ -75,7 +75,7 @@ class FtfosmcGains:
 
 @dataclass(frozen=True)
 class FtfosmcOptions:
-    """Readings and numerical options of FTFOSMC (defaults: the recommended spec readings)."""
+    """Readings and numerical options of FTFOSMC (defaults: R1, Caputo-type, bounded memory)."""
 
     reading: Reading = param(Reading.R1, "fractional order d: R1 = 1+vartheta, R2 = vartheta")
     initialisation: Initialisation = param(
@@ -105,12 +105,12 @@ class Ftfosmc(TrackingController):
     def __init__(self, dt: float, gains: FtfosmcGains | None = None,
                  options: FtfosmcOptions | None = None, common: CommonOptions | None = None,
                  model: CyberShip2Params | None = None, rbf: RbfConfig | None = None) -> None:
-        super().__init__(dt, common, model, rbf)
         self.gains = g = gains or FtfosmcGains()
         self.fo = options or FtfosmcOptions()
+        self.order = 1.0 + g.vartheta if self.fo.reading is Reading.R1 else g.vartheta
+        super().__init__(dt, common, model, rbf, rbf_order=self.order - 2.0)
         if self.options.compensation is Compensation.RBF:
             self.name = "rbf_ftfosmc"
-        self.order = 1.0 + g.vartheta if self.fo.reading is Reading.R1 else g.vartheta
         self.orders = (self.order - 1.0, self.order - 2.0, 2.0 - self.order)
         self._lambda1 = PatchedPower(g.m1, 1.0 / g.m1, g.eps)
         self._lambda2 = PatchedPower(1.0 / g.m2, g.m2, g.eps)
@@ -131,7 +131,7 @@ class Ftfosmc(TrackingController):
 
     def surface_function(self, e: np.ndarray, e_dot: np.ndarray) -> tuple[np.ndarray,
                                                                           np.ndarray]:
-        """Return ``g(e)`` and ``g_dot = g'(e) e_dot`` per axis (spec §4.2)."""
+        """Return ``g(e)`` and ``g_dot = g'(e) e_dot`` per axis (docs/paper.md, C1 patch)."""
         a_s, b_s = self.gains.alpha_s, self.gains.beta_s
         lam1, lam2 = self._lambda1.scalar, self._lambda2.scalar
         g, g_dot = [], []
