@@ -157,3 +157,39 @@ def diagnostics_values(msgs: list[Any], name_part: str) -> dict[str, str]:
             if name_part in status.name:
                 return {kv.key: kv.value for kv in status.values} | {"_message": status.message}
     return {}
+
+
+_PR_SET_CHILD_SUBREAPER = 36
+
+
+@contextmanager
+def subreaper() -> Iterator[None]:
+    """Make this process the reaper of its orphaned descendants while the block runs.
+
+    A launcher killed by SIGKILL leaves its children to the nearest subreaper: this process,
+    which can then ``os.waitpid`` them and read their exit status.
+    """
+    import ctypes
+
+    prctl = ctypes.CDLL(None, use_errno=True).prctl
+    assert prctl(_PR_SET_CHILD_SUBREAPER, 1) == 0
+    try:
+        yield
+    finally:
+        prctl(_PR_SET_CHILD_SUBREAPER, 0)
+
+
+def children(ppid: int, needle: bytes = b"usv_control.nodes.") -> dict[int, str]:
+    """Running children of ``ppid`` whose command line contains ``needle``: ``{pid: cmd}``."""
+    found = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text().rsplit(") ", 1)[1].split()
+            cmd = (entry / "cmdline").read_bytes()
+        except (OSError, IndexError):
+            continue
+        if int(stat[1]) == ppid and stat[0] != "Z" and needle in cmd:
+            found[int(entry.name)] = cmd.replace(b"\0", b" ").decode(errors="replace")
+    return found

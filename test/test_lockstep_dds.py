@@ -15,11 +15,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rostest import REPO, SCENARIO, ros_env
+from rostest import REPO, SCENARIO, children, ros_env, subreaper
 
 from usv_control.apps.demo import DemoSettings, lockstep_run
 from usv_control.apps.experiment import plan_runs, reference_for, simulate
-from usv_control.bags.bagio import read_bag
+from usv_control.bags.reader import read_bag
 from usv_control.bags.runlog import BagContentError, runlog_from_bag
 from usv_control.config.scenario import ReferencePipeline, load_scenario
 
@@ -85,16 +85,32 @@ def test_bag_without_commands_is_refused_clearly(lockstep_bag, tmp_path: Path) -
 
 
 def test_bringup_lockstep_records_and_exits_zero(tmp_path: Path) -> None:
-    env = ros_env(22, tmp_path)
+    """A recorded lockstep bringup holds every step: the start gates wait for the recorder.
+
+    0.5 s at 1 kHz is the states t = 0, 1 ms, ..., 500 ms, each answered by exactly one
+    command; only the initial state may be re-published while the controller starts.
+    """
+    env = ros_env(47, tmp_path)
     bag = tmp_path / "bag"
     proc = subprocess.run(
-        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), "--domain", "22",
+        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), "--domain", "47",
          "--mode", "lockstep", "--duration", "0.5", "--record", str(bag), "--quiet",
          "--log-dir", str(tmp_path / "logs")],
-        cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
+        cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr
-    data = read_bag(bag, raw=True, topics={"/odom", "/cmd_wrench"})
-    assert len(data["/cmd_wrench"]) >= 400  # most of the 501 steps (recorder joins late)
+    data = read_bag(bag, topics={"/odom", "/cmd_wrench", "/controller/command"})
+
+    def stamps_ms(topic: str) -> list[int]:
+        ns = [m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for _, m in data[topic]]
+        assert all(n % 1_000_000 == 0 for n in ns), topic  # whole steps of 1 ms
+        return [n // 1_000_000 for n in ns]
+
+    steps = list(range(501))
+    odom = stamps_ms("/odom")
+    assert sorted(set(odom)) == steps  # every state, once each after the initial one
+    assert odom[odom.count(0) - 1:] == steps and odom[:odom.count(0)] == [0] * odom.count(0)
+    assert len(data["/cmd_wrench"]) == 501  # one command per state, none lost
+    assert stamps_ms("/controller/command") == steps  # each stamped with its state's time
 
 
 def test_bringup_exits_nonzero_when_a_node_dies(tmp_path: Path) -> None:
@@ -136,30 +152,91 @@ def _wait_for(cond, timeout: float, what: str) -> None:
         time.sleep(0.05)
 
 
+#: A line each node logs once it is up and spinning (the controller: once it has the path).
+_UP_LINES = {"usv_simulator": "simulation of CyberShip II", "usv_trajectory": " reference: ",
+             "usv_controller": "reference path:"}
+
+
+def _reap(pids: set[int], timeout: float) -> dict[int, int]:
+    """Exit codes of those ``pids`` (children of this process) that exit within ``timeout``."""
+    import time
+
+    codes: dict[int, int] = {}
+    deadline = time.monotonic() + timeout
+    while len(codes) < len(pids) and time.monotonic() < deadline:
+        for pid in pids - set(codes):
+            done, status = os.waitpid(pid, os.WNOHANG)
+            if done:
+                codes[pid] = os.waitstatus_to_exitcode(status)
+        time.sleep(0.05)
+    return codes
+
+
 @pytest.mark.parametrize("how", ["sigint", "sigkill"])
 def test_bringup_stops_its_nodes(tmp_path: Path, how: str) -> None:
+    """Interrupted, bringup forwards SIGINT; SIGKILLed, Linux sends each node SIGTERM.
+
+    The SIGTERM comes from ``PR_SET_PDEATHSIG``, set in each child before exec. Either way
+    every node stops through its own handler (it logs the signal) and exits 0. The nodes
+    are this bringup's children, not whatever else runs on the domain; orphaned by the
+    SIGKILL they are reaped by this process (a subreaper), which so learns their exit codes.
+    """
     import signal
 
-    domain = 31 if how == "sigint" else 32
+    domain = 45 if how == "sigint" else 46
     env = ros_env(domain, tmp_path)
     logs = tmp_path / "logs"
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), "--domain",
-         str(domain), "--quiet", "--log-dir", str(logs)],
-        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    try:
-        _wait_for(lambda: len(_node_pids(domain)) == 3, 30, "three node processes")
-        _wait_for(lambda: "reference path" in (logs / "usv_controller.log").read_text(), 30,
-                  "the controller to receive the path")
-        proc.send_signal(signal.SIGINT if how == "sigint" else signal.SIGKILL)
-        proc.wait(timeout=30)
-        _wait_for(lambda: not _node_pids(domain), 20, "the nodes to exit")
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        for pid in _node_pids(domain):
-            os.kill(pid, signal.SIGKILL)
-    assert proc.returncode == (0 if how == "sigint" else -signal.SIGKILL)
+
+    def log(name: str) -> str:
+        path = logs / f"{name}.log"
+        return path.read_text(errors="replace") if path.exists() else ""
+
+    with subreaper():
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO),
+             "--domain", str(domain), "--quiet", "--log-dir", str(logs)],
+            cwd=REPO, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+        nodes: dict[int, str] = {}
+        codes: dict[int, int] = {}
+        survivors: set[int] = set()
+        try:
+            def three_nodes() -> bool:
+                nodes.update(children(proc.pid))
+                return len(nodes) == 3
+
+            _wait_for(three_nodes, 60, "three node processes")
+            _wait_for(lambda: all(line in log(n) for n, line in _UP_LINES.items()), 60,
+                      "every node up (the controller with the path)")
+            if how == "sigint":
+                proc.send_signal(signal.SIGINT)
+                proc.wait(timeout=90)  # bringup waits for its nodes (it escalates after 10 s)
+                survivors = set(children(os.getpid())) & set(nodes)  # orphans come to us
+            else:
+                proc.kill()
+                proc.wait(timeout=30)
+                codes = _reap(set(nodes), 60)  # the orphans are ours now
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait(timeout=30)
+            left = set(nodes) - set(codes)
+            for pid in left:  # never someone else's process: only this bringup's nodes
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                    os.waitpid(pid, 0)
+                except (ProcessLookupError, ChildProcessError):
+                    pass
+    stopped_by = "SIGINT" if how == "sigint" else "SIGTERM"
+    for name in _UP_LINES:
+        text = log(name)
+        assert f"{stopped_by}: stopping" in text, text
+        assert "Traceback" not in text and "SIGKILL" not in text, text
+    if how == "sigint":
+        assert proc.returncode == 0
+        assert not survivors  # bringup waited for every node
+    else:
+        assert proc.returncode == -signal.SIGKILL
+        assert codes == dict.fromkeys(nodes, 0), (nodes, codes)
 
 
 def test_demo_interrupted_stops_every_run(tmp_path: Path) -> None:

@@ -1,12 +1,13 @@
 """The nodes as real processes over DDS: bad input, faults, parameters, namespaces.
 
-Each test has its own ROS domain (24-35), localhost-only discovery and private logs; a probe
+Each test has its own ROS domain (26-29, 41-52), localhost-only discovery and private logs; a probe
 node in this process publishes and listens. Waits poll conditions against deadlines.
 """
 
 from __future__ import annotations
 
 import math
+import re
 import subprocess
 import time
 from contextlib import contextmanager
@@ -41,14 +42,14 @@ def _now(p) -> float:
 
 def _path(p, t0: float, t1: float):
     from usv_control.control.trajectories import Circle, sample_poses
-    from usv_msgs_py.messages import path_from_reference
+    from usv_msgs_py.path import path_from_reference
 
     s, poses = sample_poses(Circle(), 0.0, t1 - t0, 0.05)
     return path_from_reference(s + t0, poses, "odom")
 
 
 def _odom(p, stamp: float, eta=(0.0, 0.0, 0.0)):
-    from usv_msgs_py.messages import odometry_from_state
+    from usv_msgs_py.odometry import odometry_from_state
 
     return odometry_from_state(np.array(eta), np.zeros(3), stamp)
 
@@ -63,46 +64,80 @@ def _tau(w) -> np.ndarray:
 @contextmanager
 def controller_harness(domain: int, tmp_path: Path, *params: str):
     """A controller process and a probe wired to it: ``(probe, ctl, cmds, diags, odom_pub,
-    path_pub)``, with the controller subscribed to both publishers."""
+    path_pub)``, with the controller subscribed to both publishers.
+
+    ``cmds`` keeps every command: the probe's subscription is as deep as the controller's
+    publisher history, so none is overwritten before the probe takes it.
+    """
+    from usv_msgs_py.qos import publisher_profile
+
     DiagnosticArray, Wrench, _, Odometry, Path_ = _msgs()
     COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS, PATH_QOS = _qos()
     env = ros_env(domain, tmp_path)
     with processes(env, tmp_path) as start, probe(env) as p:
         ctl = start("controller", node_command(CONTROLLER, *params))
-        cmds = p.record(Wrench, "cmd_wrench", COMMAND_QOS)
+        cmds = p.record(Wrench, "cmd_wrench", publisher_profile(COMMAND_QOS))
         diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_QOS)
         path_pub = p.node.create_publisher(Path_, "reference_path", PATH_QOS)
         p.spin_until(lambda: odom_pub.get_subscription_count() > 0
-                     and path_pub.get_subscription_count() > 0, 20, "the controller", [ctl])
+                     and path_pub.get_subscription_count() > 0, 30, "the controller", [ctl])
         yield p, ctl, cmds, diags, odom_pub, path_pub
+
+
+def _counter(diags: list, key: str) -> int:
+    """The controller's counter ``key`` in its newest ``/diagnostics`` status (0 before)."""
+    return int(diagnostics_values(diags, "usv_controller").get(key, 0))
+
+
+def _pass_start_gate(p, ctl, diags, odom_pub, t_outside: float) -> None:
+    """Wait until an odometry-triggered controller passed its start gate.
+
+    With ``min_command_subscribers:=1`` it answers no state before its ``cmd_wrench`` writer
+    has matched the probe's reader (a command sent earlier could be lost). States stamped
+    ``t_outside``, where the path has no pose, are dropped silently before the gate and
+    counted as ``ended_path`` after it, without a command and without becoming the state
+    last answered; one is sent every 0.1 s until one is counted.
+    """
+    k = 0
+    while _counter(diags, "ended_path") == 0:
+        odom_pub.publish(_odom(p, t_outside + 1e-3 * k))
+        k += 1
+        p.spin_for(0.1)  # pacing: the counter tells when to stop
+        assert k < 600, "the controller never passed its start gate"
+        if ctl.proc.poll() is not None:
+            raise AssertionError(f"controller exited:\n{ctl.text()[-2000:]}")
 
 
 def test_controller_guards_its_inputs(tmp_path: Path) -> None:
     _, _, _, _, Path_ = _msgs()
-    with controller_harness(24, tmp_path, "-p", "rate_hz:=50.0", "-p", "input_timeout_s:=0.3",
+    with controller_harness(48, tmp_path, "-p", "rate_hz:=50.0", "-p", "input_timeout_s:=0.3",
                             "-p", "diagnostics_period_s:=0.1") as harness:
         p, ctl, cmds, diags, odom_pub, path_pub = harness
 
-        def counters() -> dict:
-            return diagnostics_values(diags, "usv_controller")
-
         def count(key: str) -> int:
-            return int(counters().get(key, 0))
+            return _counter(diags, key)
 
-        def stream(seconds: float, make) -> None:
-            end = time.monotonic() + seconds
-            while time.monotonic() < end:
+        def stream_until(make, cond, what: str, timeout: float = 30.0) -> None:
+            """Publish ``make(now)`` about every 20 ms until ``cond()`` holds."""
+            deadline = time.monotonic() + timeout
+            while not cond():
+                assert time.monotonic() < deadline, f"timed out waiting for {what}"
+                assert ctl.proc.poll() is None, ctl.text()[-2000:]
                 odom_pub.publish(make(_now(p)))
                 p.spin_for(0.02)
 
+        def zero_since(n: int, k: int = 5) -> bool:
+            return len(cmds) >= n + k and all(np.all(_tau(w) == 0) for w in cmds[-k:])
+
         # valid inputs: non-zero, finite commands
         now = _now(p)
-        path_pub.publish(_path(p, now - 1.0, now + 60.0))
-        stream(0.6, lambda t: _odom(p, t, (0.05, -0.05, 0.1)))
-        p.spin_until(lambda: any(np.any(_tau(w) != 0) for w in cmds), 10, "a command", [ctl])
+        path_pub.publish(_path(p, now - 1.0, now + 120.0))
+        stream_until(lambda t: _odom(p, t, (0.05, -0.05, 0.1)),
+                     lambda: any(np.any(_tau(w) != 0) for w in cmds), "a non-zero command")
 
-        # NaN, zero quaternion, wrong frame: refused and counted, never a non-finite command
+        # NaN, zero quaternion, wrong frame: each refused and counted before the next is sent
+        # (the odometry subscription keeps only the newest message)
         def bad(t: float, kind: int):
             m = _odom(p, t)
             if kind == 0:
@@ -117,23 +152,21 @@ def test_controller_guards_its_inputs(tmp_path: Path) -> None:
         before = count("invalid_odometry")
         for kind in range(3):
             odom_pub.publish(bad(_now(p), kind))
-            p.spin_for(0.02)
-        p.spin_until(lambda: count("invalid_odometry") >= before + 3, 5,
-                     "three invalid odometry messages counted", [ctl])
+            p.spin_until(lambda k=kind: count("invalid_odometry") == before + k + 1, 30,
+                         f"invalid odometry {kind} counted", [ctl])
 
         # odometry stops: zero thrust after input_timeout_s
-        n = len(cmds)
-        p.spin_until(lambda: len(cmds) > n + 5 and all(np.all(_tau(w) == 0) for w in cmds[-5:]),
-                     5, "zero thrust without odometry", [ctl])
-        assert count("fallback_steps") > 0
+        n, fallback = len(cmds), count("fallback_steps")
+        p.spin_until(lambda: zero_since(n) and count("fallback_steps") > fallback, 30,
+                     "zero thrust without odometry", [ctl])
 
         # a stale stamp is no valid state either
-        n = len(cmds)
-        stream(0.5, lambda t: _odom(p, t - 5.0))
-        assert len(cmds) > n and all(np.all(_tau(w) == 0) for w in cmds[-5:])
-        assert count("stale_odometry") > 0
+        n, stale = len(cmds), count("stale_odometry")
+        stream_until(lambda t: _odom(p, t - 5.0),
+                     lambda: zero_since(n) and count("stale_odometry") > stale,
+                     "zero thrust on stale odometry")
 
-        # empty, unsorted and duplicate-stamp paths are refused and counted
+        # empty, unsorted and duplicate-stamp paths: each refused and counted before the next
         before = count("invalid_path")
         empty = Path_()
         empty.header.frame_id = "odom"
@@ -142,52 +175,143 @@ def test_controller_guards_its_inputs(tmp_path: Path) -> None:
         s3, s4 = unsorted.poses[3].header.stamp, unsorted.poses[4].header.stamp
         unsorted.poses[3].header.stamp, unsorted.poses[4].header.stamp = s4, s3
         dup.poses[5].header.stamp = dup.poses[4].header.stamp
-        for msg in (empty, unsorted, dup):
+        for i, msg in enumerate((empty, unsorted, dup)):
             path_pub.publish(msg)
-            p.spin_for(0.05)
-        p.spin_until(lambda: count("invalid_path") >= before + 3, 5, "three refused paths",
-                     [ctl])
+            p.spin_until(lambda i=i: count("invalid_path") == before + i + 1, 30,
+                         f"refused path {i} counted", [ctl])
 
         # a path that ended: valid odometry, but zero thrust and counted
         now = _now(p)
         path_pub.publish(_path(p, now - 10.0, now - 5.0))
-        stream(0.6, lambda t: _odom(p, t))
-        assert count("ended_path") > 0
-        assert all(np.all(_tau(w) == 0) for w in cmds[-5:])
+        n, ended = len(cmds), count("ended_path")
+        stream_until(lambda t: _odom(p, t),
+                     lambda: zero_since(n) and count("ended_path") > ended,
+                     "zero thrust on an ended path")
 
-        # never a non-finite command
+        # refused inputs never reach the law: never a non-finite command, and no reset for it
         assert all(np.isfinite(_tau(w)).all() for w in cmds)
+        assert count("non_finite_commands") == 0
         assert ctl.proc.poll() is None
     assert "ignoring odometry" in ctl.text()
+
+
+def test_controller_resets_on_a_non_finite_command(tmp_path: Path) -> None:
+    """States that pass every input guard but make the law overflow: the reset path.
+
+    A surge speed of 1e307 m/s is finite, but the command computed from it is not (inf); a
+    north position of 1e150 m makes a power inside the law overflow (OverflowError). Each
+    time the controller must publish exactly zero thrust for that state, count it, report an
+    error status, keep publishing its analysis topics without a state to report, and track
+    again with the next states. Odometry trigger: one command per state, each state sent
+    after the previous one was answered.
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from geometry_msgs.msg import Vector3Stamped
+
+    from usv_msgs_py.qos import ANALYSIS_QOS
+
+    with controller_harness(52, tmp_path, "-p", "trigger:=odometry", "-p", "rate_hz:=50.0",
+                            "-p", "diagnostics_period_s:=0.05",
+                            "-p", "min_command_subscribers:=1") as harness:
+        p, ctl, cmds, diags, odom_pub, path_pub = harness
+        errors = p.record(Vector3Stamped, "controller/tracking_error", ANALYSIS_QOS)
+        path_pub.publish(_path(p, 0.0, 60.0))
+        p.spin_until(lambda: "reference path" in ctl.text(), 30, "the path", [ctl])
+        _pass_start_gate(p, ctl, diags, odom_pub, 100.0)  # after the path
+
+        def status() -> tuple[bytes, str]:
+            for array in reversed(diags):
+                for st in array.status:
+                    if "usv_controller" in st.name:
+                        return st.level, st.message
+            return b"", ""
+
+        def answer(k: int, eta=(0.05, -0.05, 0.1), nu=(0.0, 0.0, 0.0)) -> np.ndarray:
+            """Send state ``k`` (stamp 20 ms * k) and return the command for it."""
+            from usv_msgs_py.odometry import odometry_from_state
+
+            n = len(cmds)
+            odom_pub.publish(odometry_from_state(np.array(eta), np.array(nu), 0.02 * k))
+            p.spin_until(lambda: len(cmds) > n, 30, f"the command for state {k}", [ctl])
+            assert len(cmds) == n + 1
+            return _tau(cmds[-1])
+
+        k = 0
+        for fault in ({"nu": (1e307, 0.0, 0.0)}, {"eta": (1e150, 0.0, 0.0)}):
+            before = _counter(diags, "non_finite_commands")
+            tracking = []
+            for _ in range(5):  # the law tracks: non-zero commands
+                tracking.append(answer(k))
+                k += 1
+            assert np.any(tracking[-1] != 0) and np.isfinite(tracking).all()
+            p.spin_until(lambda: status() == (DiagnosticStatus.OK, "tracking"), 30,
+                         "status OK", [ctl])
+            assert np.all(answer(k, **fault) == 0.0)  # exactly zero thrust for that state
+            k += 1
+            p.spin_until(lambda b=before: _counter(diags, "non_finite_commands") == b + 1, 30,
+                         "the non-finite command counted", [ctl])
+            assert status() == (DiagnosticStatus.ERROR, "non-finite command: controller reset")
+            recovered = [answer(k + i) for i in range(5)]  # valid states again
+            k += 5
+            assert np.isfinite(recovered).all() and np.any(recovered[-1] != 0)
+            p.spin_until(lambda: status() == (DiagnosticStatus.OK, "tracking"), 30,
+                         "status OK again", [ctl])
+        assert _counter(diags, "non_finite_commands") == 2
+        assert len(errors) > 0  # the analysis topics were listened to throughout
+        assert all(np.isfinite(_tau(w)).all() for w in cmds)
+        assert ctl.proc.poll() is None
+    assert "non-finite command" in ctl.text() and "Traceback" not in ctl.text()
 
 
 # ---------------------------------------------------------------- simulator watchdog
 
 
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
 def test_simulator_watchdog_zeros_thrust(tmp_path: Path) -> None:
+    """The watchdog bounds, in simulated time, how long the last command acts.
+
+    Realtime mode steps simulated time with the wall clock in whole periods p and checks the
+    watchdog (wall time since the last command, W) before each step, so on any machine the
+    applied wrench of the last command is stamped over at most W + p, and zero thrust comes
+    no earlier than W - p after the newest state the probe had when it sent that command.
+    """
+    from usv_msgs_py.qos import ANALYSIS_QOS
+
     _, Wrench, WrenchStamped, Odometry, _ = _msgs()
     COMMAND_QOS, _, ODOMETRY_QOS, _ = _qos()
-    env = ros_env(25, tmp_path)
+    env = ros_env(49, tmp_path)
+    watchdog, period = 1.0, 0.02
     with processes(env, tmp_path) as start, probe(env) as p:
         sim = start("simulator", node_command(
             SIMULATOR, "-p", "mode:=realtime", "-p", "odom_rate_hz:=50.0",
-            "-p", "watchdog_s:=0.3"))
-        applied = p.record(WrenchStamped, "ground_truth/applied_wrench", ODOMETRY_QOS)
+            "-p", f"watchdog_s:={watchdog}"))
+        applied = p.record(WrenchStamped, "ground_truth/applied_wrench", ANALYSIS_QOS)
         odom = p.record(Odometry, "odom", ODOMETRY_QOS)
         cmd_pub = p.node.create_publisher(Wrench, "cmd_wrench", COMMAND_QOS)
-        p.spin_until(lambda: cmd_pub.get_subscription_count() > 0 and len(applied) > 0, 20,
+        p.spin_until(lambda: cmd_pub.get_subscription_count() > 0 and len(applied) > 0, 30,
                      "the simulator", [sim])
         cmd = Wrench()
         cmd.force.x = 2.0
-        end = time.monotonic() + 0.5
-        while time.monotonic() < end:
+        deadline = time.monotonic() + 30
+        while sum(m.wrench.force.x == 2.0 for m in applied) < 10:  # the thrust acts
+            assert time.monotonic() < deadline, "the command never acted"
             cmd_pub.publish(cmd)
             p.spin_for(0.02)
-        assert applied[-1].wrench.force.x == pytest.approx(2.0)
-        last_cmd = time.monotonic()
-        p.spin_until(lambda: applied[-1].wrench.force.x == 0.0, 5, "the watchdog", [sim])
-        assert time.monotonic() - last_cmd >= 0.25  # not before watchdog_s (0.3 s)
-        assert odom[-1].twist.twist.linear.x > 0.0  # the thrust did act before
+        cmd.force.x = 3.0  # the last command, told apart by its value
+        newest = _stamp(applied[-1])
+        cmd_pub.publish(cmd)
+        p.spin_until(lambda: any(m.wrench.force.x == 3.0 for m in applied)
+                     and applied[-1].wrench.force.x == 0.0, 30, "the watchdog", [sim])
+    acting = [i for i, m in enumerate(applied) if m.wrench.force.x == 3.0]
+    assert acting == list(range(acting[0], acting[-1] + 1))
+    assert applied[acting[-1] + 1].wrench.force.x == 0.0  # zeroed right after
+    span = _stamp(applied[acting[-1]]) - _stamp(applied[acting[0]])
+    assert span <= watchdog + period + 1e-6  # the last command acted no longer than that
+    assert _stamp(applied[acting[-1] + 1]) - newest >= watchdog - period - 1e-6  # nor shorter
+    assert odom[-1].twist.twist.linear.x > 0.0  # the thrust did act before
     assert "zero thrust" in sim.text()
 
 
@@ -298,27 +422,42 @@ def test_runtime_gain_changes_are_validated(tmp_path: Path) -> None:
 
 
 def test_odometry_trigger_answers_each_state_once(tmp_path: Path) -> None:
-    with controller_harness(35, tmp_path, "-p", "trigger:=odometry",
-                            "-p", "diagnostics_period_s:=0.1") as harness:
+    with controller_harness(50, tmp_path, "-p", "trigger:=odometry",
+                            "-p", "diagnostics_period_s:=0.05",
+                            "-p", "min_command_subscribers:=1") as harness:
         p, ctl, cmds, diags, odom_pub, path_pub = harness
         path_pub.publish(_path(p, 0.0, 10.0))
-        p.spin_until(lambda: "reference path" in ctl.text(), 10, "the path", [ctl])
+        p.spin_until(lambda: "reference path" in ctl.text(), 30, "the path", [ctl])
+        _pass_start_gate(p, ctl, diags, odom_pub, 100.0)  # after the path
+        duplicates = 0
         for k, repeats in enumerate((3, 1, 2)):  # states 0, 1 ms, 2 ms, some sent again
-            for _ in range(repeats):
+            for r in range(repeats):
+                # each message is seen before the next is sent (keep-last 1 subscription)
+                n = len(cmds)
                 odom_pub.publish(_odom(p, k * 1e-3, (0.05, 0.0, 0.0)))
-                p.spin_for(0.05)
-        p.spin_until(lambda: int(diagnostics_values(diags, "usv_controller").get(
-            "duplicate_odometry", 0)) == 3, 5, "three duplicates counted", [ctl])
+                if r == 0:  # a new state: one command
+                    p.spin_until(lambda n=n: len(cmds) > n, 30, f"the command for {k}", [ctl])
+                else:  # the same state again: counted, not answered
+                    duplicates += 1
+                    p.spin_until(lambda d=duplicates: _counter(diags, "duplicate_odometry")
+                                 == d, 30, f"duplicate {duplicates} counted", [ctl])
+        p.spin_until(lambda: _counter(diags, "steps") == 3, 30, "three steps reported", [ctl])
+        assert _counter(diags, "duplicate_odometry") == 3
         assert len(cmds) == 3  # one command per distinct state
-        assert int(diagnostics_values(diags, "usv_controller")["steps"]) == 3
 
 
 def test_realtime_configuration_tracks(tmp_path: Path) -> None:
+    """The realtime configuration tracks the reference, judged in simulated time (stamps).
+
+    However slowly this machine runs the realtime simulator, its states are whole 10 ms
+    periods apart in simulated time; the claim is about the error 5 s of simulated time
+    after the start, not about how many messages arrived in a wall-clock window.
+    """
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
     from usv_msgs_py.qos import ANALYSIS_QOS
 
-    env = ros_env(39, tmp_path)
+    env = ros_env(51, tmp_path)
     cfg = REPO / "config" / "realtime.yaml"
     with processes(env, tmp_path) as start, probe(env) as p:
         errors = p.record(Vector3Stamped, "controller/tracking_error", ANALYSIS_QOS)
@@ -330,12 +469,87 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
         nodes = [start(n, node_command(m, *(gate if m == CONTROLLER else ()), params_file=cfg))
                  for n, m in (("trajectory", TRAJECTORY), ("controller", CONTROLLER),
                               ("simulator", SIMULATOR))]
-        p.spin_until(lambda: len(errors) > 600, 30, "6 s of realtime control", nodes)
+        p.spin_until(lambda: len(errors) > 1 and _stamp(errors[-1]) - _stamp(errors[0]) >= 6.0,
+                     120, "6 s of simulated realtime control", nodes)
 
     def planar(m) -> float:
         return math.hypot(m.vector.x, m.vector.y)
 
-    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in errors])
-    assert np.median(np.diff(stamps)) == pytest.approx(0.01, rel=0.05)  # 100 Hz
+    ns = np.array([m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec for m in errors])
+    steps = np.diff(ns) / 10_000_000  # in control periods (100 Hz)
+    assert np.all(np.round(steps) >= 1) and np.allclose(steps, np.round(steps), atol=1e-4)
     assert planar(errors[0]) > 0.1  # starts off the path (origin 0.1, 0.1)
-    assert max(planar(m) for m in errors[-100:]) < 0.01  # and converges within ~5 s
+    after_5s = [planar(m) for m, t in zip(errors, ns) if t - ns[0] >= 5_000_000_000]
+    assert len(after_5s) > 0 and max(after_5s) < 0.01  # and converges within 5 s
+
+
+# ------------------------------------------------------------------ stopping by signal
+
+RECORDER = "usv_control.nodes.recorder"
+_STOP_DOMAINS = {"simulator": 41, "controller": 42, "trajectory": 43, "recorder": 44}
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("node", list(_STOP_DOMAINS))
+def test_node_stops_cleanly_on_signal(tmp_path: Path, node: str, signame: str) -> None:
+    """Each node, started alone with its defaults and busy, exits 0 without a traceback.
+
+    The simulator integrates and publishes odometry (realtime timer), the controller runs its
+    1 kHz timer publishing zero thrust (no odometry yet), the trajectory node has published
+    its path, the recorder is recording a stream that goes on while it is stopped.
+    """
+    import signal
+
+    from rclpy.duration import Duration
+
+    from usv_msgs_py.qos import COMMAND_PUBLISHER_QOS
+
+    _, Wrench, _, Odometry, Path_ = _msgs()
+    COMMAND_QOS, _, ODOMETRY_QOS, PATH_QOS = _qos()
+    env = ros_env(_STOP_DOMAINS[node], tmp_path)
+    bag = tmp_path / "bag"
+    args = {"recorder": ("-p", f"output:={bag}", "-p", "topics:=[/cmd_wrench]")}.get(node, ())
+    module = {"simulator": SIMULATOR, "controller": CONTROLLER, "trajectory": TRAJECTORY,
+              "recorder": RECORDER}[node]
+    with processes(env, tmp_path) as start, probe(env) as p:
+        proc = start(node, node_command(module, *args, params_file=None))
+        name = f"usv_{node}"
+        p.spin_until(lambda: name in p.node.get_node_names(), 30, f"{name} in the graph",
+                     [proc])
+        sent = 0
+        if node == "simulator":
+            odom = p.record(Odometry, "odom", ODOMETRY_QOS)
+            p.spin_until(lambda: len(odom) >= 5, 30, "odometry", [proc])
+        elif node == "controller":
+            cmds = p.record(Wrench, "cmd_wrench", COMMAND_QOS)
+            p.spin_until(lambda: len(cmds) >= 5, 30, "zero-thrust commands", [proc])
+            assert all(np.all(_tau(w) == 0) for w in cmds)
+        elif node == "trajectory":
+            paths = p.record(Path_, "reference_path", PATH_QOS)
+            p.spin_until(lambda: len(paths) == 1, 30, "the reference path", [proc])
+        else:
+            pub = p.node.create_publisher(Wrench, "cmd_wrench", COMMAND_PUBLISHER_QOS)
+            p.spin_until(lambda: pub.get_subscription_count() > 0, 30,
+                         "the recorder's subscription", [proc])
+            for _ in range(50):
+                pub.publish(Wrench())
+                sent += 1
+            assert pub.wait_for_all_acked(Duration(seconds=30))  # all 50 reached the recorder
+        proc.proc.send_signal(getattr(signal, signame))
+        deadline = time.monotonic() + 60
+        while proc.proc.poll() is None and time.monotonic() < deadline:
+            if node == "recorder":  # still recording while it stops
+                pub.publish(Wrench())
+                sent += 1
+            p.spin_for(0.01)
+        code = proc.stop(signal.SIGKILL)  # only acts if it is still running
+    text = proc.text()
+    assert code == 0, text
+    assert "Traceback" not in text, text
+    if node == "recorder":
+        summary = re.search(r"^\s+/cmd_wrench\s+(\d+)\s", text, re.MULTILINE)
+        assert summary, text
+        assert 50 <= int(summary.group(1)) <= sent, text
+        assert (bag / "metadata.yaml").is_file()
+    else:
+        assert f"{signame}: stopping" in text, text  # stopped by its own handler

@@ -19,6 +19,7 @@ import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 __all__ = ["DEFAULT_DOMAIN", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES", "STACK_TOPICS",
@@ -131,14 +132,29 @@ def clean_shared_memory(env: Mapping[str, str]) -> None:
                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
 
 
-def _die_with_parent() -> None:  # pragma: no cover - runs in the child before exec
-    """Ask Linux to SIGTERM this child when the launching process dies (even by SIGKILL)."""
+_PR_SET_PDEATHSIG = 1
+
+
+def _libc_prctl() -> Callable[..., int] | None:
+    """The C library's ``prctl``, looked up in the launching process (None: there is none)."""
     try:
         import ctypes
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+        return ctypes.CDLL(None, use_errno=True).prctl
     except (OSError, AttributeError):
-        pass
+        return None
+
+
+def _die_with_parent(parent: int, prctl: Callable[..., int] | None) -> None:  # pragma: no cover
+    """In the child before exec: SIGTERM it when the launching thread dies (even by SIGKILL).
+
+    ``PR_SET_PDEATHSIG`` acts on deaths after the call, so a launcher that died between the
+    fork and the call (the child already belongs to another process) ends the child here.
+    """
+    if prctl is not None:
+        prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:
+        os._exit(1)
 
 
 class _Running:
@@ -151,7 +167,8 @@ class ProcessGroup:
     """Node processes started and stopped together.
 
     Each node's stdout and stderr go straight to ``<log_dir>/<name>.log``; :meth:`follow`
-    echoes new lines. Nodes get SIGTERM if the launching process dies.
+    echoes new lines. Nodes get SIGTERM from Linux if the thread that started them dies
+    (``PR_SET_PDEATHSIG``: keep that thread alive as long as the group), also by SIGKILL.
 
     Args:
         env: Environment of every node (see :func:`ros_environment`).
@@ -166,6 +183,7 @@ class ProcessGroup:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.echo = echo
         self._nodes: dict[str, _Running] = {}
+        self._prctl = _libc_prctl()  # resolved here: the child only calls it
 
     def start(self, spec: NodeSpec, name: str | None = None) -> subprocess.Popen:
         """Start one node (in its own session, so only this group signals it)."""
@@ -173,10 +191,11 @@ class ProcessGroup:
         if name in self._nodes:
             raise ValueError(f"a node named {name!r} is already in the group")
         log_path = self.log_dir / f"{name}.log"
+        die_with_us = partial(_die_with_parent, os.getpid(), self._prctl)
         with log_path.open("wb") as log:
             proc = subprocess.Popen(spec.command(), env=self.env, stdout=log,
                                     stderr=subprocess.STDOUT, start_new_session=True,
-                                    preexec_fn=_die_with_parent)  # noqa: PLW1509
+                                    preexec_fn=die_with_us)  # noqa: PLW1509
         self._nodes[name] = _Running(spec, proc, log_path)
         return proc
 
@@ -209,10 +228,24 @@ class ProcessGroup:
     def stop(self, names: Sequence[str] | None = None, timeout_s: float = 10.0) -> dict[str, int]:
         """SIGINT the nodes (default: all), escalating to SIGTERM and SIGKILL after timeouts.
 
+        Recorders are stopped after the other nodes have exited: a node delivers what it
+        published before it exits (see :func:`usv_control.nodes.common.run_node`), and the
+        recorder must still be there to take it.
+
         Returns:
             Exit code of every stopped node.
         """
         chosen = [self._nodes[n] for n in (names if names is not None else list(self._nodes))]
+        recorders = [r for r in chosen if r.spec.node == "usv_recorder"]
+        for batch in ([r for r in chosen if r not in recorders], recorders):
+            self._signal_until_exit(batch, timeout_s)
+        self.follow()
+        if any(r.proc.returncode == -signal.SIGKILL for r in chosen):
+            clean_shared_memory(self.env)
+        return {name: r.proc.returncode for name, r in self._nodes.items() if r in chosen}
+
+    @staticmethod
+    def _signal_until_exit(chosen: Sequence[_Running], timeout_s: float) -> None:
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             alive = [r for r in chosen if r.proc.poll() is None]
             if not alive:
@@ -228,10 +261,6 @@ class ProcessGroup:
                     r.proc.wait(timeout=max(0.0, deadline - time.monotonic()))
                 except subprocess.TimeoutExpired:
                     pass
-        self.follow()
-        if any(r.proc.returncode == -signal.SIGKILL for r in chosen):
-            clean_shared_memory(self.env)
-        return {name: r.proc.returncode for name, r in self._nodes.items() if r in chosen}
 
     def __enter__(self) -> ProcessGroup:
         return self

@@ -8,7 +8,9 @@ loader validates with, so a value refused offline is refused by the node too, at
 from __future__ import annotations
 
 import re
+import signal
 import sys
+import time
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 from typing import Any
@@ -22,9 +24,11 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.duration import Duration
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from usv_control.params import ParamError, ParamSpec
 
@@ -162,8 +166,34 @@ def _short(exc: Exception) -> str:
     return text[-1] if text else type(exc).__name__
 
 
+class _StopRequest:
+    """SIGINT/SIGTERM handler of :func:`run_node`.
+
+    The first signal only records itself: the spin loop ends after the callback that is
+    running, so no callback ever runs on a shut-down context. A second one raises
+    :class:`KeyboardInterrupt` to interrupt a callback that does not return.
+    """
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __call__(self, signum: int, frame: Any) -> None:
+        if self.signum is not None:
+            raise KeyboardInterrupt
+        self.signum = signum
+
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
 def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
     """Standard node ``main``: init, spin, clean shutdown; one-line errors, exit codes.
+
+    SIGINT and SIGTERM are handled here, not by rclpy (whose handlers shut the context down
+    while a callback may still be publishing): from before ``rclpy.init`` on, a signal asks
+    the spin loop to stop between callbacks; the node waits (at most 2 s) until its reliable
+    subscribers acknowledged what it published, is destroyed, and only then is the context
+    shut down. A signal during start-up stops the node as soon as it is built.
 
     Returns 0 on a clean stop (SIGINT/SIGTERM), 2 on a configuration error.
     """
@@ -172,18 +202,29 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> 
     if problem:  # before rcl, which would add its own less helpful error lines
         print(f"error: {problem}", file=sys.stderr)
         return 2
+    stop = _StopRequest()
+    previous = {s: signal.signal(s, stop) for s in _STOP_SIGNALS}
     try:
-        rclpy.init(args=args)
-    except Exception as exc:  # e.g. RCLError for a malformed --params-file
-        print(f"error: cannot start ROS: {_short(exc)}", file=sys.stderr)
-        return 2
+        try:
+            rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+        except Exception as exc:  # e.g. RCLError for a malformed --params-file
+            print(f"error: cannot start ROS: {_short(exc)}", file=sys.stderr)
+            return 2
+        return _spin(factory, stop)
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
     node = None
     code = 0
     try:
         node = factory()
         executor = rclpy.executors.SingleThreadedExecutor()  # callbacks run one at a time
         executor.add_node(node)
-        executor.spin()
+        while stop.signum is None:
+            executor.spin_once(timeout_sec=0.1)  # the signal is seen within 0.1 s
     except ParamError as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
@@ -192,10 +233,35 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> 
     except SystemExit as exc:  # a node ends its own run (e.g. the simulator's stop time)
         code = exc.code if isinstance(exc.code, int) else 1
     finally:
+        for s in _STOP_SIGNALS:  # a further signal during the clean-up ends the process
+            signal.signal(s, signal.SIG_DFL)
         if node is not None:
+            if stop.signum is not None:
+                node.get_logger().info(f"{signal.Signals(stop.signum).name}: stopping")
+            if node.context.ok():
+                _deliver(node, _FLUSH_TIMEOUT_S)
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+#: Longest wait [s] of a stopping node for its reliable subscribers' acknowledgements.
+_FLUSH_TIMEOUT_S = 2.0
+
+
+def _deliver(node: Node, timeout_s: float) -> None:
+    """Wait until reliable subscribers acknowledged what the node published (bounded).
+
+    A writer's unacknowledged samples die with its process: without this, a recorder that
+    lags under load loses the last messages of a node that exits (the lockstep simulator at
+    its stop time, any node on SIGINT).
+    """
+    deadline = time.monotonic() + timeout_s
+    for pub in list(node.publishers):
+        left = deadline - time.monotonic()
+        if left <= 0.0:
+            return
+        pub.wait_for_all_acked(Duration(seconds=left))
 
 
 def listened(publisher: Any) -> bool:

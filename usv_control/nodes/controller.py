@@ -10,8 +10,10 @@ heading component counter-clockwise) and a status on ``/diagnostics``.
 
 All maths is the core controller object; this node converts messages, holds parameters and
 guards the inputs: invalid or stale odometry and invalid or ended paths are counted and
-warned about (throttled), a non-finite command is never published, and the node commands
-zero thrust when it has had no valid state or reference for ``input_timeout_s``.
+warned about (throttled), a non-finite command (or an overflow inside the law, e.g. from a
+finite but huge state) is never published: the law is reset and zero thrust sent, counted as
+``non_finite_commands``; and the node commands zero thrust when it has had no valid state or
+reference for ``input_timeout_s``.
 """
 
 from __future__ import annotations
@@ -25,21 +27,15 @@ from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.node import Node
 
-from usv_control.bags.bagio import jazzy_typestore
+from usv_control.bags.typestore import jazzy_typestore
 from usv_control.config.nodes import ControllerNodeConfig, Trigger, controller_node_param_specs
 from usv_control.control.controllers import controller_config, make_controller
 from usv_control.control.trajectories import SampledReference
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import build, specs_of
-from usv_msgs_py.messages import (
-    InvalidMessage,
-    reference_from_path,
-    seconds_to_time,
-    state_from_odometry,
-    vector3_stamped_from_array,
-    wrench_from_tau,
-    wrench_stamped_from_tau,
-)
+from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.odometry import state_from_odometry
+from usv_msgs_py.path import reference_from_path
 from usv_msgs_py.qos import (
     ANALYSIS_QOS,
     COMMAND_PUBLISHER_QOS,
@@ -47,6 +43,9 @@ from usv_msgs_py.qos import (
     ODOMETRY_QOS,
     PATH_QOS,
 )
+from usv_msgs_py.stamps import seconds_to_time
+from usv_msgs_py.vector3 import vector3_stamped_from_array
+from usv_msgs_py.wrench import wrench_from_tau, wrench_stamped_from_tau
 
 __all__ = ["ControllerNode", "main"]
 
@@ -219,7 +218,10 @@ class ControllerNode(Node):
             return
         eta, nu, _ = self._state
         ref = self._reference.sample(t)
-        tau = self._law.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
+        try:
+            tau = self._law.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
+        except ArithmeticError:  # e.g. a power of a huge (but finite) error overflows
+            tau = np.full(3, np.nan)
         if not np.isfinite(tau).all():
             self.counters["non_finite_commands"] += 1
             self._law.reset()
@@ -237,6 +239,8 @@ class ControllerNode(Node):
         if (self.counters["steps"] - 1) % self.config.diagnostics_decimation:
             return
         st = self._law.state
+        if st is None:  # just reset after a non-finite command: nothing to report
+            return
         frame = self.config.world_frame
         if listened(self._err_pub):
             self._err_pub.publish(vector3_stamped_from_array(st.error, t, "world", frame))
