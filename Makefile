@@ -7,7 +7,7 @@ OUT    ?= runs/demo
 # Discovery never leaves this machine (tests, demo and benchmarks set it too).
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: venv demo experiment test lint bench bench-dds clean
+.PHONY: venv demo experiment test lint bench bench-dds bench-replay clean
 
 $(BIN)/usv: requirements/lock.txt setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,9 @@ bench: venv
 
 bench-dds: venv
 	$(BIN)/python bench/bench_dds.py
+
+bench-replay: venv
+	$(BIN)/python bench/bench_replay.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -6,6 +6,8 @@
   operators after 1 min, 10 min and 1 h of history, with the bytes the operators hold.
 * ``fractional_operators``: the operator benchmark of ``bench_fractional.py``.
 * ``offline_closed_loop``: wall time and real-time factor of one 63 s paper run at 1 kHz.
+* ``plot_runs``: wall time of the comparison figures (``plot_runs``) of four such runs
+  (63 001 samples each; every line decimated to at most ``MAX_POINTS`` points).
 
 Targets (issue 2): RBF-FTFOSMC step <= 50 us median with bounded operators, flat in history
 length; one offline paper run >= 20x real time. Run: ``make bench`` or
@@ -27,6 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "bench"))
 
+from usv_control.analysis.runlog import RunLog  # noqa: E402
 from usv_control.apps.experiment import plan_runs, reference_for, simulate  # noqa: E402
 from usv_control.config.scenario import load_scenario  # noqa: E402
 from usv_control.control.controllers import controller_config, make_controller  # noqa: E402
@@ -103,17 +106,33 @@ def bench_history(histories_s: tuple[int, ...], n: int) -> dict:
     return out
 
 
-def bench_closed_loop(duration_s: float) -> dict:
-    """One offline run of the paper scenario (rbf_ftfosmc) at 1 kHz."""
+def bench_closed_loop(duration_s: float) -> tuple[dict, RunLog]:
+    """One offline run of the paper scenario (rbf_ftfosmc) at 1 kHz; returns its log too."""
     sc = load_scenario(ROOT / "config" / "scenarios" / "paper.yaml")
     run = plan_runs(sc)[0]
     ref = reference_for(sc)
     start = time.perf_counter()
-    simulate(run, ref, duration_s, 1.0 / sc.controller_node.rate_hz, progress=None)
+    log = simulate(run, ref, duration_s, 1.0 / sc.controller_node.rate_hz, progress=None)
     wall = time.perf_counter() - start
     return {"controller": run.name, "simulated_s": duration_s, "wall_s": round(wall, 3),
             "real_time_factor": round(duration_s / wall, 2),
-            "per_step_us": round(wall / (duration_s / DT) * 1e6, 2)}
+            "per_step_us": round(wall / (duration_s / DT) * 1e6, 2)}, log
+
+
+def bench_plots(log: RunLog, runs: int = 4) -> dict:
+    """Wall time of ``plot_runs`` on ``runs`` copies of one log (as many samples each)."""
+    import dataclasses
+    import tempfile
+
+    from usv_control.analysis.plots import MAX_POINTS, plot_runs
+
+    logs = [dataclasses.replace(log, name=f"{log.name}_{k}") for k in range(runs)]
+    with tempfile.TemporaryDirectory() as out:
+        start = time.perf_counter()
+        paths = plot_runs(logs, Path(out))
+        wall = time.perf_counter() - start
+    return {"runs": runs, "samples_per_run": int(log.t.size), "figures": len(paths),
+            "max_points_per_line": MAX_POINTS, "wall_s": round(wall, 3)}
 
 
 def main() -> None:
@@ -128,8 +147,9 @@ def main() -> None:
                     "processor": platform.processor() or platform.machine()},
         "controller_step_us": bench_controllers(n),
         "controller_step_vs_history_us": bench_history(histories, min(n, 2000)),
-        "offline_closed_loop": bench_closed_loop(5.0 if args.quick else 63.0),
     }
+    report["offline_closed_loop"], log = bench_closed_loop(5.0 if args.quick else 63.0)
+    report["plot_runs"] = bench_plots(log)
     try:
         from bench_fractional import bench_operators
         report["fractional_operators"] = bench_operators(histories_s=histories)

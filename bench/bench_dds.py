@@ -114,7 +114,8 @@ def latency_100hz(target: list[str] | None, domain: int, n: int, tmp: Path) -> d
 
     sys.path.insert(0, str(ROOT))
     from usv_control.control.trajectories import Circle, sample_poses
-    from usv_msgs_py.messages import odometry_from_state, path_from_reference
+    from usv_msgs_py.odometry import odometry_from_state
+    from usv_msgs_py.path import path_from_reference
     from usv_msgs_py.qos import COMMAND_QOS, ODOMETRY_QOS, PATH_QOS
 
     env = _env(domain, tmp)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import shutil
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -19,9 +19,10 @@ import pytest
 from rostest import REPO, SCENARIO, probe, processes, ros_env
 
 from usv_control.apps.experiment import plan_runs, reference_for, simulate, summarise
-from usv_control.bags.bagio import BagWriter, read_bag
 from usv_control.bags.info import BagError, summarize_bag
+from usv_control.bags.reader import read_bag
 from usv_control.bags.runlog import runlog_from_bag
+from usv_control.bags.writer import BagWriter
 from usv_control.config.scenario import ReferencePipeline, load_scenario
 
 DURATION = 3.0
@@ -46,7 +47,10 @@ def _write_bag(path: Path, log, *, ground_truth: bool = True, drop=()) -> None:
     from rclpy.serialization import serialize_message
 
     from usv_control.control.trajectories import Circle, sample_poses
-    from usv_msgs_py import messages as m
+    from usv_msgs_py.odometry import odometry_from_state
+    from usv_msgs_py.path import path_from_reference
+    from usv_msgs_py.vector3 import vector3_stamped_from_array
+    from usv_msgs_py.wrench import wrench_from_tau, wrench_stamped_from_tau
 
     stamps, poses = sample_poses(Circle(), 0.0, 70.0, 0.05)
     with BagWriter(path) as bag:
@@ -59,20 +63,20 @@ def _write_bag(path: Path, log, *, ground_truth: bool = True, drop=()) -> None:
         for name, msgtype in topics.items():
             bag.add_topic(name, msgtype)
         bag.write("/reference_path", 0, serialize_message(
-            m.path_from_reference(stamps, poses, "odom")))
+            path_from_reference(stamps, poses, "odom")))
         for k, t in enumerate(log.t):
             t_ns = int(round(t * 1e9)) + 200_000
             if k not in drop:
                 bag.write("/odom", t_ns, serialize_message(
-                    m.odometry_from_state(log.eta[k], log.nu[k], t)))
-            bag.write("/cmd_wrench", t_ns + 1000, serialize_message(m.wrench_from_tau(log.tau[k])))
+                    odometry_from_state(log.eta[k], log.nu[k], t)))
+            bag.write("/cmd_wrench", t_ns + 1000, serialize_message(wrench_from_tau(log.tau[k])))
             bag.write("/controller/command", t_ns + 2000, serialize_message(
-                m.wrench_stamped_from_tau(log.tau[k], t)))
+                wrench_stamped_from_tau(log.tau[k], t)))
             bag.write("/controller/uncertainty_estimate", t_ns + 3000, serialize_message(
-                m.vector3_stamped_from_array(log.f_hat[k], t, "world")))
+                vector3_stamped_from_array(log.f_hat[k], t, "world")))
             if ground_truth:
                 bag.write("/ground_truth/lumped_uncertainty", t_ns + 4000, serialize_message(
-                    m.vector3_stamped_from_array(log.f_u[k], t, "world")))
+                    vector3_stamped_from_array(log.f_u[k], t, "world")))
 
 
 @pytest.fixture(scope="module")
@@ -209,70 +213,136 @@ def test_export_tables(golden, tmp_path: Path, fmt: str) -> None:
 # ---------------------------------------------------------------------------- replay
 
 
-def test_replay_is_byte_exact_and_keeps_timing(golden, tmp_path: Path) -> None:
+def _thin_bag(src: Path, dst: Path, topics: tuple[str, ...],
+              every: int) -> dict[str, list[tuple[int, bytes]]]:
+    """Write every ``every``-th message of ``topics`` of ``src`` into a new bag ``dst``.
+
+    ``/odom`` says what its publisher offered (reliable, keep-last 1, as the recorder stores
+    it in ``metadata.yaml``); the other topics say nothing.
+    """
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    from usv_control.bags.qos import qos_to_yaml
+
+    inf = QosTime(9223372036, 854775807)
+    offered = qos_to_yaml([Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE,
+                               QosDurability.VOLATILE, inf, inf, QosLiveliness.AUTOMATIC, inf,
+                               False)])
+    types = {"/odom": "nav_msgs/msg/Odometry", "/cmd_wrench": "geometry_msgs/msg/Wrench"}
+    recorded = read_bag(src, raw=True, topics=set(topics))
+    thin = {topic: recorded[topic][::every] for topic in topics}
+    with BagWriter(dst) as bag:
+        for topic in topics:
+            bag.add_topic(topic, types[topic], offered if topic == "/odom" else "")
+        for t_ns, name, data in sorted((t, topic, d) for topic in topics
+                                       for t, d in thin[topic]):
+            bag.write(name, t_ns, data)
+    return thin
+
+
+_DONE = re.compile(r"done \((\d+) pass(?:es)?, (\d+) messages\); lateness behind schedule "
+                   r"\[ms\]: median ([0-9.]+), p99 ([0-9.]+), max ([0-9.]+)")
+
+
+def test_replay_is_byte_exact_and_keeps_its_schedule(golden, tmp_path: Path) -> None:
+    """Every message in order, byte for byte, each published no earlier than its own target
+    (recorded offset / rate from the start); judged against the replay's schedule, not the
+    wall-clock speed of this machine."""
     from geometry_msgs.msg import Wrench
     from nav_msgs.msg import Odometry
+    from rclpy.qos import QoSProfile
     from rosgraph_msgs.msg import Clock
 
     from usv_msgs_py.qos import CLOCK_QOS
 
     tmp, _, _ = golden
-    bag = tmp_path / "bag"
-    shutil.copytree(tmp / "rbf_ftfosmc", bag)
-    recorded = read_bag(bag, raw=True, topics={"/odom", "/cmd_wrench"})
-    env = ros_env(33, tmp_path)
+    bag = tmp_path / "bag_50hz"
+    thin = _thin_bag(tmp / "rbf_ftfosmc", bag, ("/odom", "/cmd_wrench"), 20)  # 50 Hz each
+    order = sorted((t, topic) for topic, msgs in thin.items() for t, _ in msgs)
     rate = 2.0
+    schedule_csv = tmp_path / "schedule.csv"
+    env = ros_env(33, tmp_path)
     with processes(env, tmp_path) as start, probe(env) as p:
-        from rclpy.qos import QoSProfile
-
-        got: dict[str, list] = {"/odom": [], "/cmd_wrench": []}
-        arrivals: list[float] = []
-        import time
-
-        def keep(topic):
-            def cb(data):
-                got[topic].append(bytes(data))
-                arrivals.append(time.perf_counter())
-            return cb
-
-        p.node.create_subscription(Odometry, "/odom", keep("/odom"), QoSProfile(depth=5000),
-                                   raw=True)
-        p.node.create_subscription(Wrench, "/cmd_wrench", keep("/cmd_wrench"),
-                                   QoSProfile(depth=5000), raw=True)
+        got: dict[str, list[bytes]] = {topic: [] for topic in thin}
+        for topic, cls in (("/odom", Odometry), ("/cmd_wrench", Wrench)):
+            p.node.create_subscription(cls, topic, lambda d, box=got[topic]: box.append(
+                bytes(d)), QoSProfile(depth=5000), raw=True)
         clocks = p.record(Clock, "/clock", CLOCK_QOS)
         proc = start("replay", [sys.executable, "-m", "usv_control.apps.cli", "bag", "replay",
-                                str(bag), "--rate", str(rate), "--topics", "/odom",
-                                "/cmd_wrench", "--clock", "--wait-subscribers", "1"])
-        n = len(recorded["/odom"])
-        p.spin_until(lambda: len(got["/odom"]) == n and len(got["/cmd_wrench"]) == n, 60,
+                                str(bag), "--rate", str(rate), "--clock",
+                                "--wait-subscribers", "1", "--schedule-csv", str(schedule_csv)])
+        p.spin_until(lambda: all(len(got[t]) == len(thin[t]) for t in thin), 120,
                      "every replayed message", [proc])
-        p.spin_until(lambda: proc.proc.poll() is not None, 30, "the replay to end")
-    assert proc.proc.returncode == 0
-    for topic in got:
-        assert got[topic] == [d for _, d in recorded[topic]], topic
-    span = (recorded["/odom"][-1][0] - recorded["/odom"][0][0]) * 1e-9 / rate
-    assert arrivals[-1] - arrivals[0] == pytest.approx(span, rel=0.1, abs=0.05)
-    assert clocks, "no /clock from the replay"
-    clock_ns = {c.clock.sec * 10**9 + c.clock.nanosec for c in clocks}
-    assert clock_ns <= {t for t, _ in recorded["/odom"]} | {t for t, _ in recorded["/cmd_wrench"]}
+        p.spin_until(lambda: proc.proc.poll() is not None, 60, "the replay to end")
+    assert proc.proc.returncode == 0, proc.text()
+    for topic in thin:
+        assert got[topic] == [d for _, d in thin[topic]], topic
+
+    with schedule_csv.open() as f:
+        rows = list(csv.DictReader(f))
+    assert [(int(r["log_time_ns"]), r["topic"]) for r in rows] == order  # published in order
+    assert [int(r["index"]) for r in rows] == list(range(len(order)))
+    assert {r["pass"] for r in rows} == {"1"}
+    log_ns = np.array([t for t, _ in order])
+    target = np.array([float(r["target_s"]) for r in rows])
+    sent = np.array([float(r["sent_s"]) for r in rows])
+    np.testing.assert_allclose(target, (log_ns - log_ns[0]) * 1e-9 / rate, rtol=0, atol=2e-9)
+    late = sent - target
+    assert late.min() >= -1e-6, "a message went out before its target"
+    assert np.all(np.diff(sent) >= 0)
+    # On schedule, judged against the schedule itself (a generous bound: a few ms are typical
+    # even on a loaded machine): a replay that ignored the rate, or whose lateness piled up
+    # from message to message, would be behind by a quarter of the 1.5 s run at the median.
+    assert np.median(late) < 0.1 * target[-1], f"median lateness {np.median(late):.4f} s"
+
+    done = _DONE.search(proc.text())
+    assert done is not None, proc.text()
+    assert (int(done[1]), int(done[2])) == (1, len(order))
+    assert float(done[3]) == pytest.approx(np.median(late) * 1e3, abs=2e-3)  # 3 decimals, ms
+    assert float(done[5]) == pytest.approx(late.max() * 1e3, abs=2e-3)
+
+    assert clocks, "no /clock from the replay"  # best effort: a subset, in order
+    clock_ns = [c.clock.sec * 10**9 + c.clock.nanosec for c in clocks]
+    assert set(clock_ns) <= set(log_ns.tolist())
+    assert np.all(np.diff(clock_ns) > 0)
 
 
 def test_replay_loops_until_sigint(golden, tmp_path: Path) -> None:
+    """Each pass is the whole bag in order; SIGINT ends the loop with exit 0. Counted, not
+    timed: the test waits for two and a half passes, however long they take."""
     import signal
 
     from geometry_msgs.msg import Wrench
     from rclpy.qos import QoSProfile
 
     tmp, _, _ = golden
+    bag = tmp_path / "bag_100hz"
+    want = [d for _, d in _thin_bag(tmp / "rbf_ftfosmc", bag, ("/cmd_wrench",), 10)
+            ["/cmd_wrench"]]
+    n = len(want)
     env = ros_env(34, tmp_path)
-    n = 3001
     with processes(env, tmp_path) as start, probe(env) as p:
-        got = p.record(Wrench, "/cmd_wrench", QoSProfile(depth=5000))
+        got: list[bytes] = []
+        p.node.create_subscription(Wrench, "/cmd_wrench", lambda d: got.append(bytes(d)),
+                                   QoSProfile(depth=5000), raw=True)
         proc = start("replay", [sys.executable, "-m", "usv_control.apps.cli", "bag", "replay",
-                                str(tmp / "rbf_ftfosmc"), "--rate", "5", "--topics",
-                                "/cmd_wrench", "--loop", "--wait-subscribers", "1"])
-        p.spin_until(lambda: len(got) > n + 100, 60, "a second pass", [proc])
+                                str(bag), "--rate", "4", "--loop", "--wait-subscribers", "1"])
+        p.spin_until(lambda: len(got) >= 2 * n + n // 2, 120, "two and a half passes", [proc])
         proc.proc.send_signal(signal.SIGINT)
-        p.spin_until(lambda: proc.proc.poll() is not None, 20, "the replay to stop")
+        p.spin_until(lambda: proc.proc.poll() is not None, 30, "the replay to stop")
+        done = _DONE.search(proc.text())
+        assert done is not None, proc.text()
+        passes, published = int(done[1]), int(done[2])
+        p.spin_until(lambda: len(got) >= published, 30, "every published message")
     assert proc.proc.returncode == 0
-    assert "done (2 passes)" in proc.text() or "done (3 passes)" in proc.text()
+    assert "Traceback" not in proc.text()
+    assert passes >= 3 and passes == -(-published // n)
+    assert len(got) == published
+    assert got == (want * passes)[:published]  # every pass complete and in order

@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import copy
-import time
 
 import numpy as np
 from matplotlib import image as mpimg
 
+from usv_control.analysis import plots
 from usv_control.analysis.metrics import compute_metrics
 from usv_control.analysis.plots import decimate, plot_runs
 from usv_control.analysis.report import evaluate_claims, format_number, write_report
@@ -84,14 +84,35 @@ def test_decimate_keeps_extremes_and_dense_start():
     assert np.sum(td <= 10.0) >= 2000  # half the budget on the first 10 s
 
 
-def test_plot_runs_large_logs_fast(tmp_path):
+def test_plot_runs_decimates_large_logs(tmp_path, monkeypatch):
+    """63 s at 1 kHz (63 001 samples) per run: every drawn line stays within the point budget,
+    yet keeps the budget's worth of detail (the timing is in bench/bench_core.py)."""
     logs = [_log(n, T=63.0, h=1e-3, estimate=(n == "rbf_ftfosmc"))
             for n in ("rbf_ftfosmc", "ftfosmc", "afntsmc", "nftsmc")]
-    start = time.perf_counter()
+    figures = {}
+    save = plots._save
+
+    def keep(fig, path):
+        figures[path.stem] = fig
+        return save(fig, path)
+
+    monkeypatch.setattr(plots, "_save", keep)
     paths = plot_runs(logs, tmp_path)
-    elapsed = time.perf_counter() - start
-    assert len(paths) == 6
-    assert elapsed < 20.0, elapsed
+    assert [p.stem for p in paths] == [*BASE_FIGS, "uncertainty"]
+    n = logs[0].t.size
+    sizes = {name: [np.size(line.get_xdata()) for ax in fig.axes for line in ax.get_lines()
+                    if np.size(line.get_xdata()) > 1] for name, fig in figures.items()}
+    for name, drawn in sizes.items():
+        assert drawn, name
+        assert max(drawn) <= plots.MAX_POINTS + 4, (name, max(drawn))  # budget + bucket ends
+    # decimated, not thinned out: a full-run line keeps one point per bucket at least (a
+    # constant one has min = max in every bucket), the busy ones close to the whole budget
+    for name in ("tracking", "velocities", "control", "uncertainty"):
+        assert min(sizes[name]) >= plots.MAX_POINTS // 2 - 20, (name, min(sizes[name]))
+        assert max(sizes[name]) >= 0.9 * plots.MAX_POINTS, (name, max(sizes[name]))
+    assert n > 10 * plots.MAX_POINTS
+    assert sum(map(sum, sizes.values())) < 0.1 * n * sum(map(len, sizes.values()))
+    _check_png(tmp_path / "errors.png")
 
 
 # --- report --------------------------------------------------------------------------------

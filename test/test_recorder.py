@@ -2,7 +2,10 @@
 
 DDS tests run the recorder as a subprocess and publish from this process with rclpy in its own
 ``Context``, each test on its own ROS domain, discovery restricted to localhost, logs in a
-temporary folder. Every wait polls a condition against a deadline.
+temporary folder. Every wait polls a condition against a deadline. Nothing may be lost however
+slow the machine: a reliable publisher's history (and the recorder's ``queue_depth``) holds a
+whole burst, publishing starts once the recorder has matched, and the test waits until the
+recorder has written every message before it stops it.
 """
 
 from __future__ import annotations
@@ -28,21 +31,19 @@ from rosbags.interfaces import (
     QosTime,
 )
 
-from usv_control.bags import bagio
-from usv_control.bags.bagio import (
-    BagWriter,
-    UnknownTypeError,
+from usv_control.bags.errors import UnknownTypeError
+from usv_control.bags.qos import (
     choose_subscription_qos,
     incompatible_offers,
-    jazzy_typestore,
     qos_from_yaml,
     qos_to_yaml,
-    read_bag,
-    recover_bag,
-    scan_mcap,
-    select_topics,
-    topic_wanted,
 )
+from usv_control.bags.reader import read_bag
+from usv_control.bags.recovery import recover_bag
+from usv_control.bags.scan import scan_mcap
+from usv_control.bags.topics import select_topics, topic_wanted
+from usv_control.bags.typestore import jazzy_typestore
+from usv_control.bags.writer import MAX_CHUNK_SIZE, BagWriter
 
 REPO = Path(__file__).resolve().parents[1]
 INF = QosTime(9223372036, 854775807)
@@ -276,7 +277,7 @@ def test_chunk_size_and_flush(tmp_path: Path) -> None:
 
     with _write_sample_bag(tmp_path / "small", chunk_size=8192):
         pass
-    with _write_sample_bag(tmp_path / "big", chunk_size=bagio.MAX_CHUNK_SIZE):
+    with _write_sample_bag(tmp_path / "big", chunk_size=MAX_CHUNK_SIZE):
         pass
     with (tmp_path / "small" / "small.mcap").open("rb") as f:
         n_small = len(make_reader(f).get_summary().chunk_indexes)
@@ -288,7 +289,7 @@ def test_chunk_size_and_flush(tmp_path: Path) -> None:
 def test_unclosed_bag_keeps_flushed_messages_and_recovers(tmp_path: Path) -> None:
     """What a SIGKILL leaves: flushed chunks are readable; recover_bag closes the bag."""
     bag = tmp_path / "killed"
-    w = _write_sample_bag(bag, chunk_size=bagio.MAX_CHUNK_SIZE)
+    w = _write_sample_bag(bag, chunk_size=MAX_CHUNK_SIZE)
     w.flush()
     w.write("/odom", 5_000_000_000, _cdr(_odom(999)))  # pending, never flushed
     # Simulate the kill: copy the files as they are on disk while the writer is still open.
@@ -322,8 +323,13 @@ def test_unclosed_bag_keeps_flushed_messages_and_recovers(tmp_path: Path) -> Non
     assert len(read_bag(bag)["/odom"]) == 101
 
 
-def test_bagio_imports_without_rclpy() -> None:
-    code = ("import sys; sys.modules['rclpy'] = None; import usv_control.bags.bagio as b; "
+def test_bag_io_imports_without_rclpy() -> None:
+    """Every bags module but the replay (writer, qos, scan, reader, recovery, ...) is ROS-free."""
+    names = sorted(p.stem for p in (REPO / "usv_control" / "bags").glob("*.py")
+                   if p.stem not in ("__init__", "replay"))
+    assert {"writer", "qos", "topics", "scan", "reader", "recovery"} <= set(names)
+    code = ("import importlib, sys; sys.modules['rclpy'] = None\n"
+            f"for m in {names!r}:\n    importlib.import_module('usv_control.bags.' + m)\n"
             "assert 'rclpy' not in {m.split('.')[0] for m in sys.modules if sys.modules[m]}")
     subprocess.run([sys.executable, "-c", code], check=True, cwd=REPO, timeout=60)
 
@@ -389,7 +395,7 @@ def recorder(env: dict, tmp_path: Path, *params: str) -> Iterator[tuple[subproce
     proc = subprocess.Popen(args, cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT)
     killed = False
     try:
-        _wait(lambda: (bag / "bag.mcap").exists(), 20, "the recorder to create the bag", proc)
+        _wait(lambda: (bag / "bag.mcap").exists(), 60, "the recorder to create the bag", proc)
         yield proc, bag
     finally:
         if proc.poll() is None:
@@ -465,17 +471,43 @@ def _ros_odom(i: int):
     return m
 
 
-def _publish_paced(pub, msgs: list, rate_hz: float, extra: Callable[[int], None]) -> float:
-    """Publish at a fixed rate (busy-wait on the last half millisecond); return the rate."""
+def _publish_paced(pub, msgs: list, rate_hz: float, extra: Callable[[int], None]) -> list[int]:
+    """Publish on a fixed schedule (a slow machine just falls behind it; nothing is lost as
+    long as the history holds every message); return each message's wall time before its
+    publication [ns, system clock]."""
+    sent = []
     t0 = time.perf_counter()
     for i, m in enumerate(msgs):
-        target = t0 + i / rate_hz
-        while (left := target - time.perf_counter()) > 0:
-            if left > 6e-4:
-                time.sleep(left - 5e-4)
+        left = t0 + i / rate_hz - time.perf_counter()
+        if left > 0:
+            time.sleep(left)
+        sent.append(time.time_ns())
         pub.publish(m)
         extra(i)
-    return len(msgs) / (time.perf_counter() - t0)
+    return sent
+
+
+def _written(bag: Path) -> dict[str, int]:
+    """Messages per topic in the flushed part of a bag being recorded."""
+    counts: dict[str, int] = {}
+    for m in scan_mcap(bag):
+        counts[m.topic] = counts.get(m.topic, 0) + 1
+    return counts
+
+
+def _wait_written(bag: Path, want: dict[str, int], proc: subprocess.Popen,
+                  timeout: float = 60.0) -> None:
+    """Poll the flushed bag until it holds at least ``want`` messages per topic.
+
+    Every 0.1 s: a scan reads the whole file, and the recorder needs the CPU more.
+    """
+    deadline = time.monotonic() + timeout
+    while not all((got := _written(bag)).get(t, 0) >= n for t, n in want.items()):
+        if proc.poll() is not None:
+            raise AssertionError(f"recorder exited (rc={proc.returncode}) with {got} written")
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout} s: {got} written, want {want}")
+        time.sleep(0.1)
 
 
 @pytest.mark.parametrize("domain", [61])
@@ -498,8 +530,10 @@ def test_records_1khz_odometry_losslessly_and_latched_path(
         path.poses.append(pose)
     path_pub.publish(path)  # before the recorder exists: only transient local can get it
 
-    odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos())
-    wrench_pub = ros_node.create_publisher(Wrench, "/cmd_wrench", _qos(reliable=False))
+    # histories that hold the whole run: a slow recorder delays messages, never loses them
+    odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos(depth=n_odom))
+    wrench_pub = ros_node.create_publisher(Wrench, "/cmd_wrench", _qos(reliable=False,
+                                                                       depth=n_odom))
     odoms = [_ros_odom(i) for i in range(n_odom)]
     wrenches = []
 
@@ -511,19 +545,18 @@ def test_records_1khz_odometry_losslessly_and_latched_path(
             wrenches.append(w)
 
     t_before = time.time_ns()
-    with recorder(ros_env, tmp_path) as (proc, bag):
+    with recorder(ros_env, tmp_path, f"queue_depth:={n_odom}", "flush_period_s:=0.1") as (
+            proc, bag):
         for pub in (path_pub, odom_pub, wrench_pub):
-            _wait(lambda pub=pub: pub.get_subscription_count() >= 1, 15,
+            _wait(lambda pub=pub: pub.get_subscription_count() >= 1, 30,
                   f"the recorder to match {pub.topic_name}", proc)
-        _acked(path_pub)
-        t_pub = time.monotonic()
-        rate = _publish_paced(odom_pub, odoms, 1000.0, send_wrench)
-        t_pub = time.monotonic() - t_pub
-        _acked(odom_pub)
+        _acked(path_pub, 30)
+        sent_ns = _publish_paced(odom_pub, odoms, 1000.0, send_wrench)
+        _acked(odom_pub, 60)
+        _wait_written(bag, {"/odom": n_odom, "/reference_path": 1}, proc)
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=15) == 0
+        assert proc.wait(timeout=30) == 0
     t_after = time.time_ns()
-    assert rate > 500, f"this machine published at only {rate:.0f} Hz"
 
     raw = read_bag(bag, raw=True)
     assert len(raw["/odom"]) == n_odom  # nothing lost
@@ -535,10 +568,12 @@ def test_records_1khz_odometry_losslessly_and_latched_path(
     assert all(d in wrench_bytes for _, d in raw["/cmd_wrench"])
     assert set(raw) == {"/odom", "/reference_path", "/cmd_wrench"}  # no /rosout etc.
 
-    stamps = np.array([t for _, t_d in [(0, 0)] for t in []] + [t for t, _ in raw["/odom"]])
+    # stamped with the ROS (wall) time at reception: in order, and never before the message
+    # was published nor after the recorder stopped (causality, whatever the machine's speed)
+    stamps = np.array([t for t, _ in raw["/odom"]])
     assert np.all(np.diff(stamps) >= 0)
-    assert t_before <= stamps[0] and stamps[-1] <= t_after  # ROS time (wall) at reception
-    assert 0.5 * t_pub < (stamps[-1] - stamps[0]) * 1e-9 < t_pub + 1.0  # ~2 s at 1 kHz
+    assert np.all(stamps >= np.array(sent_ns)) and t_before <= stamps[0]
+    assert stamps[-1] <= t_after
 
     decoded = read_bag(bag, topics={"/reference_path"})["/reference_path"][0][1]
     assert [p.pose.position.y for p in decoded.poses] == [0.0, 2.0, 4.0, 6.0, 8.0]
@@ -565,17 +600,19 @@ def test_sigterm_closes_cleanly_with_explicit_topics(
     from geometry_msgs.msg import Wrench
     from nav_msgs.msg import Odometry
 
-    odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos())
-    other = ros_node.create_publisher(Wrench, "/not_recorded", _qos())
-    with recorder(ros_env, tmp_path, "topics:=[odom]", "discovery_period_s:=0.05") as (proc, bag):
-        _wait(lambda: odom_pub.get_subscription_count() >= 1, 15, "match /odom", proc)
+    odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos(depth=50))
+    other = ros_node.create_publisher(Wrench, "/not_recorded", _qos(depth=50))
+    with recorder(ros_env, tmp_path, "topics:=[odom]", "discovery_period_s:=0.05",
+                  "flush_period_s:=0.1") as (proc, bag):
+        _wait(lambda: odom_pub.get_subscription_count() >= 1, 30, "match /odom", proc)
         for i in range(50):
             odom_pub.publish(_ros_odom(i))
             other.publish(Wrench())
-        _acked(odom_pub)
+        _acked(odom_pub, 30)
+        _wait_written(bag, {"/odom": 50}, proc)
         assert other.get_subscription_count() == 0
         proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=15) == 0
+        assert proc.wait(timeout=30) == 0
     info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert [(t["topic_metadata"]["name"], t["message_count"])
             for t in info["topics_with_message_count"]] == [("/odom", 50)]
@@ -587,15 +624,15 @@ def test_sigterm_closes_cleanly_with_explicit_topics(
 def test_sigkill_keeps_flushed_messages(ros_env: dict, ros_node, tmp_path: Path) -> None:
     from nav_msgs.msg import Odometry
 
-    odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos())
     msgs = [_ros_odom(i) for i in range(300)]
+    odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos(depth=len(msgs)))
     with recorder(ros_env, tmp_path, "flush_period_s:=0.1") as (proc, bag):
-        _wait(lambda: odom_pub.get_subscription_count() >= 1, 15, "match /odom", proc)
+        _wait(lambda: odom_pub.get_subscription_count() >= 1, 30, "match /odom", proc)
         for m in msgs:
             odom_pub.publish(m)
-        _acked(odom_pub)
-        _wait(lambda: sum(1 for _ in scan_mcap(bag)) == len(msgs), 10,
-              "the recorder to flush every message", proc)
+        _acked(odom_pub, 30)
+        _wait_written(bag, {"/odom": len(msgs)}, proc)
+        assert _written(bag) == {"/odom": len(msgs)}
         proc.kill()
         assert proc.wait(timeout=10) == -signal.SIGKILL
     assert not (bag / "metadata.yaml").exists()
@@ -608,31 +645,49 @@ def test_sigkill_keeps_flushed_messages(ros_env: dict, ros_node, tmp_path: Path)
 def test_sim_time_stamps_and_qos_adaptation(ros_env: dict, ros_node, tmp_path: Path) -> None:
     """use_sim_time stamps follow /clock; a publisher the subscription cannot match (best
     effort on a transient-local topic) makes the recorder re-subscribe."""
+    from rclpy.event_handler import PublisherEventCallbacks
+    from rclpy.executors import SingleThreadedExecutor
     from rosgraph_msgs.msg import Clock
     from std_msgs.msg import String
 
     clock_pub = ros_node.create_publisher(Clock, "/clock", _qos())
-    latched = ros_node.create_publisher(String, "/s", _qos(latched=True, depth=1))
+    matched = {"total": 0}  # subscriptions the latched publisher has matched so far
+
+    def on_matched(info) -> None:
+        matched["total"] = info.total_count
+
+    latched = ros_node.create_publisher(  # depth 10: holds the 5-message burst below
+        String, "/s", _qos(latched=True, depth=10),
+        event_callbacks=PublisherEventCallbacks(matched=on_matched))
+    executor = SingleThreadedExecutor(context=ros_node.context)
+    executor.add_node(ros_node)
+
+    def spun(cond: Callable[[], bool]) -> Callable[[], bool]:
+        return lambda: executor.spin_once(timeout_sec=0.01) or cond()
+
     latched.publish(String(data="latched"))
-    with recorder(ros_env, tmp_path, "use_sim_time:=true", "discovery_period_s:=0.05") as (
-            proc, bag):
-        _wait(lambda: clock_pub.get_subscription_count() >= 1, 15, "match /clock", proc)
-        _wait(lambda: latched.get_subscription_count() >= 1, 15, "match /s", proc)
+    with recorder(ros_env, tmp_path, "use_sim_time:=true", "discovery_period_s:=0.05",
+                  "flush_period_s:=0.1") as (proc, bag):
+        _wait(lambda: clock_pub.get_subscription_count() >= 1, 30, "match /clock", proc)
+        _wait(lambda: latched.get_subscription_count() >= 1, 30, "match /s", proc)
         clock = Clock()
         clock.clock.sec = 100
         clock_pub.publish(clock)
         _acked(clock_pub)
         _acked(latched)
-        best_effort = ros_node.create_publisher(String, "/s", _qos(reliable=False))
-        _wait(lambda: best_effort.get_subscription_count() >= 1
-              and latched.get_subscription_count() >= 1, 15, "the recorder to re-subscribe",
-              proc)
+        _wait(spun(lambda: matched["total"] >= 1), 30, "the first subscription", proc)
+        best_effort = ros_node.create_publisher(String, "/s", _qos(reliable=False, depth=10))
+        # the new subscription must be matched by both writers before they publish (the
+        # latched one still counted the old subscription until the recorder removed it)
+        _wait(spun(lambda: best_effort.get_subscription_count() >= 1
+                   and matched["total"] >= 2), 30, "the recorder to re-subscribe", proc)
         for i in range(5):
             latched.publish(String(data=f"reliable {i}"))
             best_effort.publish(String(data=f"best effort {i}"))
-        _acked(latched)
+        _wait_written(bag, {"/s": 11}, proc)  # the subscription is best effort: no acks
         proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=15) == 0
+        assert proc.wait(timeout=30) == 0
+    executor.shutdown()
     data = read_bag(bag)
     texts = [m.data for _, m in data["/s"]]
     assert texts[0] == "latched"

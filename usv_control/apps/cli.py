@@ -108,10 +108,13 @@ def _bag_export(args: argparse.Namespace) -> int:
 
 
 def _bag_replay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from usv_control.bags.replay import ReplayOptions, replay
 
     opts = ReplayOptions(rate=args.rate, topics=tuple(args.topics or ()), clock=args.clock,
-                         loop=args.loop, wait_subscribers=args.wait_subscribers)
+                         loop=args.loop, wait_subscribers=args.wait_subscribers,
+                         schedule_csv=Path(args.schedule_csv) if args.schedule_csv else None)
     return replay(args.bag, opts)
 
 
@@ -207,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--loop", action="store_true", help="start again at the end")
     rp.add_argument("--wait-subscribers", type=int, default=0,
                     help="wait until every topic has this many subscribers")
+    rp.add_argument("--schedule-csv", default=None, metavar="FILE",
+                    help="write each publication's target and actual time (CSV) to FILE")
     rp.set_defaults(func=_bag_replay)
     return parser
 

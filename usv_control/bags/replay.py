@@ -5,28 +5,39 @@ QoS the original publishers offered (from ``metadata.yaml``; reliable/volatile o
 at the recorded log-time spacing divided by ``rate``. With ``clock`` a ``/clock`` message with
 the recorded log time precedes each message, so nodes with ``use_sim_time`` follow the bag.
 SIGINT/SIGTERM stop it cleanly. No parameters file: options come from the command line.
+
+Schedule: message ``i`` of a pass is due at ``(t_i - t_0) / rate`` seconds after the pass
+started (absolute, so a late message never delays the ones after it). The replay sleeps
+until that target and is never early; how late each publication was is summed up in the
+closing line (median, p99, max) and, with ``schedule_csv``, written message by message.
 """
 
 from __future__ import annotations
 
+import csv
 import signal
+import struct
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import rclpy
+import yaml
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosbags.interfaces import QosDurability, QosReliability
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from usv_control.bags.bagio import metadata_topics, qos_from_yaml, scan_mcap
 from usv_control.bags.info import open_bag_file
+from usv_control.bags.layout import metadata_topics
+from usv_control.bags.qos import qos_from_yaml
+from usv_control.bags.scan import scan_mcap
 from usv_msgs_py.qos import CLOCK_QOS
 from usv_msgs_py.registry import message_class
 
-__all__ = ["ReplayOptions", "replay"]
+__all__ = ["LatenessStats", "ReplayOptions", "clock_cdr", "replay"]
 
 
 @dataclass(frozen=True)
@@ -41,6 +52,12 @@ class ReplayOptions:
         wait_subscribers: Before the first message, wait until every replayed topic has this
             many subscribers (0: do not wait).
         wait_timeout_s: Give up waiting after this long [s].
+        ack_timeout_s: At the end, wait at most this long [s] for every reliable reader to
+            acknowledge the messages (a writer that goes away loses the unacknowledged ones).
+        schedule_csv: Write one row per publication to this CSV file: ``pass``, ``index``
+            (in the bag's log-time order), ``topic``, ``log_time_ns``, ``target_s`` and
+            ``sent_s`` (seconds after the start of the pass on the monotonic clock; ``sent_s``
+            is taken just before the message, or its ``/clock``, is published). None: no file.
     """
 
     rate: float = 1.0
@@ -49,13 +66,79 @@ class ReplayOptions:
     loop: bool = False
     wait_subscribers: int = 0
     wait_timeout_s: float = 30.0
+    ack_timeout_s: float = 10.0
+    schedule_csv: Path | None = None
+
+
+_CDR_LE = b"\x00\x01\x00\x00"  # CDR encapsulation header, little endian
+
+
+def clock_cdr(t_ns: int) -> bytes:
+    """Serialised ``rosgraph_msgs/msg/Clock`` (CDR, little endian) of a time [ns]."""
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    return _CDR_LE + struct.pack("<iI", sec, nanosec)
+
+
+class LatenessStats:
+    """Lateness of publications against their targets [s], over any number of passes.
+
+    Count, minimum and maximum are exact; median and p99 are exact up to ``cap`` values and
+    come from a uniform random sample of ``cap`` values beyond that (bounded memory in a loop).
+    """
+
+    def __init__(self, cap: int = 1_000_000, seed: int = 0) -> None:
+        self.count = 0
+        self.min = float("inf")
+        self.max = float("-inf")
+        self._cap = cap
+        self._sample = np.empty(min(cap, 4096))
+        self._filled = 0
+        self._rng = np.random.default_rng(seed)
+
+    def add(self, late: np.ndarray) -> None:
+        """Add the lateness of some publications [s]."""
+        late = np.asarray(late, dtype=float).ravel()
+        if late.size == 0:
+            return
+        self.min = min(self.min, float(late.min()))
+        self.max = max(self.max, float(late.max()))
+        take = min(self._cap - self._filled, late.size)
+        if take:
+            if self._filled + take > self._sample.size:  # grow by doubling, up to cap
+                size = min(self._cap, max(2 * self._sample.size, self._filled + take))
+                self._sample = np.concatenate((self._sample[:self._filled],
+                                               np.empty(size - self._filled)))
+            self._sample[self._filled:self._filled + take] = late[:take]
+            self._filled += take
+        tail = late[take:]
+        if tail.size:  # reservoir sampling (algorithm R), vectorised
+            seen = self.count + take + np.arange(tail.size)
+            slot = self._rng.integers(0, seen + 1)
+            keep = slot < self._cap
+            self._sample[slot[keep]] = tail[keep]
+        self.count += int(late.size)
+
+    def quantile(self, q: float) -> float:
+        """Quantile ``q`` in [0, 1] of the lateness [s] (nan without data)."""
+        if not self._filled:
+            return float("nan")
+        return float(np.quantile(self._sample[:self._filled], q))
+
+    def summary_ms(self) -> str:
+        """``median x, p99 y, max z`` in milliseconds (``none`` without data)."""
+        if not self.count:
+            return "none"
+        return (f"median {self.quantile(0.5) * 1e3:.3f}, p99 {self.quantile(0.99) * 1e3:.3f}, "
+                f"max {self.max * 1e3:.3f}")
 
 
 def _offered(folder: Path) -> dict[str, QoSProfile]:
     """Per-topic publisher QoS from ``metadata.yaml`` (empty if there is none)."""
     out = {}
     for topic, meta in (metadata_topics(folder) or {}).items():
-        offers = qos_from_yaml(meta["offered_qos_profiles"])
+        profiles = meta["offered_qos_profiles"]  # metadata v9: a list; v8: a YAML string
+        offers = qos_from_yaml(profiles if isinstance(profiles, str) else
+                               yaml.safe_dump(profiles))
         if not offers:
             continue
         q = offers[0]
@@ -66,6 +149,52 @@ def _offered(folder: Path) -> dict[str, QoSProfile]:
             durability=(DurabilityPolicy.TRANSIENT_LOCAL if q.durability ==
                         QosDurability.TRANSIENT_LOCAL else DurabilityPolicy.VOLATILE))
     return out
+
+
+def _one_pass(plan: list, clocks: list[bytes] | None, clock_pub, sent: list[float],
+              stop: dict) -> int:
+    """Publish one pass on schedule, each message at its target, never before.
+
+    Fills ``sent`` [s after the pass start]; returns the number of messages published (fewer
+    than all if a stop was requested).
+    """
+    clock = time.perf_counter
+    sleep = time.sleep
+    start = clock()
+    for i, (target, publish, data) in enumerate(plan):
+        if stop["requested"]:
+            return i
+        now = clock() - start
+        if target > now:
+            sleep(target - now)
+            now = clock() - start
+        sent[i] = now
+        if clocks is not None:
+            clock_pub.publish(clocks[i])
+        publish(data)
+    return len(plan)
+
+
+class _ScheduleFile:
+    """The optional per-publication CSV of :attr:`ReplayOptions.schedule_csv`."""
+
+    def __init__(self, path: Path | None, messages: list, targets: np.ndarray) -> None:
+        self._file = None
+        if path is None:
+            return
+        self._file = Path(path).open("w", newline="")
+        self._csv = csv.writer(self._file)
+        self._csv.writerow(("pass", "index", "topic", "log_time_ns", "target_s", "sent_s"))
+        self._rows = [(i, m.topic, m.t_ns, f"{t:.9f}") for i, (m, t) in
+                      enumerate(zip(messages, targets.tolist()))]
+
+    def write(self, pass_no: int, sent: list[float]) -> None:
+        if self._file is not None:
+            self._csv.writerows((pass_no, *row, f"{s:.9f}") for row, s in zip(self._rows, sent))
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
 
 
 def replay(bag: str | Path, options: ReplayOptions = ReplayOptions(),
@@ -108,28 +237,43 @@ def replay(bag: str | Path, options: ReplayOptions = ReplayOptions(),
         log(f"usv bag replay: {len(messages)} messages on {len(pubs)} topics, "
             f"{(messages[-1].t_ns - messages[0].t_ns) * 1e-9:.3f} s at rate {options.rate:g}"
             + (", publishing /clock" if clock_pub else ""))
+        # Everything the loop needs, prepared once: per message its target [s after the pass
+        # start], its publisher's bound publish method, its bytes and its /clock bytes.
         t0 = messages[0].t_ns
-        passes = 0
-        while not stop["requested"]:
-            start = time.perf_counter()
-            for m in messages:
-                if stop["requested"]:
+        n = len(messages)
+        targets = ((np.array([m.t_ns for m in messages], dtype=np.int64) - t0) * 1e-9
+                   / options.rate)
+        plan = list(zip(targets.tolist(), [pubs[m.topic].publish for m in messages],
+                        [m.data for m in messages]))
+        clocks = [clock_cdr(m.t_ns) for m in messages] if clock_pub is not None else None
+        sent = [0.0] * n
+        stats = LatenessStats()
+        schedule = _ScheduleFile(options.schedule_csv, messages, targets)
+        passes = published = 0
+        try:
+            while not stop["requested"]:
+                done = _one_pass(plan, clocks, clock_pub, sent, stop)
+                if not done:  # stopped before the first message of a pass
                     break
-                target = start + (m.t_ns - t0) * 1e-9 / options.rate
-                while (left := target - time.perf_counter()) > 0:
-                    time.sleep(left - 5e-4 if left > 1e-3 else 0)
-                if clock_pub is not None:
-                    clock = ClockMsg()
-                    clock.clock.sec, clock.clock.nanosec = divmod(m.t_ns, 1_000_000_000)
-                    clock_pub.publish(clock)
-                pubs[m.topic].publish(m.data)
-            passes += 1
-            if not options.loop:
-                break
+                passes += 1
+                published += done
+                stats.add(np.asarray(sent[:done]) - targets[:done])
+                schedule.write(passes, sent[:done])
+                if not options.loop or done < n:
+                    break
+        finally:
+            schedule.close()
         # let reliable readers take the last messages before the writers go away
-        for p in pubs.values():
-            p.wait_for_all_acked(rclpy.duration.Duration(seconds=2.0))
-        log(f"usv bag replay: done ({passes} pass{'es' if passes != 1 else ''})")
+        # (a slow reader may need a while for a burst: its unacknowledged messages are lost
+        # once the writer is gone)
+        ack_deadline = time.monotonic() + options.ack_timeout_s
+        unacked = [t for t, p in pubs.items() if not p.wait_for_all_acked(
+            rclpy.duration.Duration(seconds=max(ack_deadline - time.monotonic(), 0.0)))]
+        if unacked:
+            log(f"usv bag replay: not every reader acknowledged {', '.join(sorted(unacked))} "
+                f"within {options.ack_timeout_s:g} s; the last messages may be lost")
+        log(f"usv bag replay: done ({passes} pass{'es' if passes != 1 else ''}, {published} "
+            f"messages); lateness behind schedule [ms]: {stats.summary_ms()}")
         return 0
     finally:
         node.destroy_node()
