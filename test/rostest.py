@@ -41,6 +41,18 @@ def node_command(module: str, *ros_args: str, params_file: Path | None = SCENARI
     return cmd + list(ros_args)
 
 
+def with_sigint_ignored(cmd: Sequence[str]) -> list[str]:
+    """``cmd`` started with SIGINT ignored, as a background job of a non-interactive shell is.
+
+    Such a process (CI, ``nohup``, cron) inherits SIGINT as ignored, and Python keeps it so
+    unless the program installs its own handler: a test of Ctrl-C run this way proves the
+    program does. (An ``exec`` keeps ignored signals; no ``preexec_fn`` in a threaded test.)
+    """
+    code = ("import os, signal, sys; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+            "os.execv(sys.argv[1], sys.argv[1:])")
+    return [sys.executable, "-c", code, *cmd]
+
+
 class Proc:
     """A node process whose output goes to a file."""
 

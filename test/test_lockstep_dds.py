@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rostest import REPO, SCENARIO, children, ros_env, subreaper
+from rostest import REPO, SCENARIO, children, ros_env, subreaper, with_sigint_ignored
 
 from usv_control.apps.demo import DemoSettings, lockstep_run
 from usv_control.apps.experiment import plan_runs, reference_for, simulate
@@ -240,14 +240,16 @@ def test_bringup_stops_its_nodes(tmp_path: Path, how: str) -> None:
 
 
 def test_demo_interrupted_stops_every_run(tmp_path: Path) -> None:
+    """Ctrl-C stops both parallel runs, also when the demo inherited SIGINT as ignored."""
     import signal
 
     env = ros_env(36, tmp_path)
-    proc = subprocess.Popen(
+    out = (tmp_path / "demo.out").open("w")  # a file: an unread pipe could fill and block
+    proc = subprocess.Popen(with_sigint_ignored(
         [sys.executable, "-m", "usv_control.apps.cli", "demo", str(SCENARIO), "--out",
          str(tmp_path / "demo"), "--controllers", "rbf_ftfosmc", "ftfosmc", "--duration",
-         "60", "--domain", "37", "--parallel", "2", "--no-plots"],
-        cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+         "60", "--domain", "37", "--parallel", "2", "--no-plots"]),
+        cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT, text=True)
     try:
         _wait_for(lambda: len(_node_pids(37)) == 4 and len(_node_pids(38)) == 4, 60,
                   "both runs' four nodes")
@@ -259,4 +261,6 @@ def test_demo_interrupted_stops_every_run(tmp_path: Path) -> None:
             proc.kill()
         for pid in _node_pids(37) + _node_pids(38):
             os.kill(pid, signal.SIGKILL)
+        out.close()
     assert proc.returncode == 130
+    assert "usv: interrupted" in (tmp_path / "demo.out").read_text()

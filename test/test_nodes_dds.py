@@ -15,7 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rostest import REPO, diagnostics_values, node_command, probe, processes, ros_env
+from rostest import (
+    REPO,
+    diagnostics_values,
+    node_command,
+    probe,
+    processes,
+    ros_env,
+    with_sigint_ignored,
+)
 
 CONTROLLER = "usv_control.nodes.controller"
 SIMULATOR = "usv_control.nodes.simulator"
@@ -512,7 +520,8 @@ def test_node_stops_cleanly_on_signal(tmp_path: Path, node: str, signame: str) -
     module = {"simulator": SIMULATOR, "controller": CONTROLLER, "trajectory": TRAJECTORY,
               "recorder": RECORDER}[node]
     with processes(env, tmp_path) as start, probe(env) as p:
-        proc = start(node, node_command(module, *args, params_file=None))
+        # SIGINT inherited as ignored (CI, nohup): the node must install its own handler
+        proc = start(node, with_sigint_ignored(node_command(module, *args, params_file=None)))
         name = f"usv_{node}"
         p.spin_until(lambda: name in p.node.get_node_names(), 30, f"{name} in the graph",
                      [proc])

@@ -223,7 +223,10 @@ def _interrupt(signum: int, frame: object) -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``usv`` console script."""
     args = build_parser().parse_args(argv)
-    signal.signal(signal.SIGTERM, _interrupt)  # SIGTERM stops started nodes like Ctrl-C
+    # Both set explicitly: a process started in the background of a non-interactive shell
+    # (CI, nohup, cron) inherits SIGINT ignored, and Python then leaves it ignored.
+    for sig in (signal.SIGINT, signal.SIGTERM):  # SIGTERM stops started nodes like Ctrl-C
+        signal.signal(sig, _interrupt)
     try:
         return args.func(args)
     except (RuntimeError, TimeoutError) as exc:  # a node died, a run timed out
