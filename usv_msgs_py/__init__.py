@@ -8,7 +8,9 @@ converters need the ROS message packages and must be imported explicitly from th
 (``nav_msgs/Odometry``), :mod:`usv_msgs_py.wrench` (``geometry_msgs/Wrench[Stamped]``),
 :mod:`usv_msgs_py.path` (``nav_msgs/Path``) and :mod:`usv_msgs_py.vector3`
 (``geometry_msgs/Vector3[Stamped]``); likewise :mod:`usv_msgs_py.qos` (QoS profiles; needs
-``rclpy.qos``).
+``rclpy.qos``). :mod:`usv_msgs_py.cdr` (a raw-CDR ``nav_msgs/Path`` read straight into the
+reference arrays) and :mod:`usv_msgs_py.path_arrays` (the Path rules it shares with
+:mod:`usv_msgs_py.path`) need no ROS.
 """
 
 from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, InvalidMessage

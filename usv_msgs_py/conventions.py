@@ -43,6 +43,7 @@ __all__ = [
     "check_finite",
     "check_frame",
     "set_yaw",
+    "stamp_nanoseconds",
     "vec3_in",
     "yaw_of",
 ]
@@ -79,6 +80,26 @@ def check_frame(actual: str, expected: str | None, what: str) -> None:
         raise InvalidMessage(f"{what} is empty, expected {expected!r}")
     if not _frame_matches(actual, expected):
         raise InvalidMessage(f"{what} is {actual!r}, expected {expected!r}")
+
+
+#: Nanoseconds per second.
+NS_PER_S = 1_000_000_000
+
+
+def stamp_nanoseconds(sec: int, nanosec: int) -> int:
+    """Exact integer nanoseconds [ns] of a stamp's ``(sec, nanosec)`` fields.
+
+    The rule of every stamp reader (``builtin_interfaces/Time`` and raw CDR alike).
+
+    Raises:
+        InvalidMessage: if ``sec`` is negative or ``nanosec`` is not in ``[0, 1e9)``.
+    """
+    sec, nanosec = int(sec), int(nanosec)
+    if sec < 0:
+        raise InvalidMessage(f"negative time stamp sec={sec}")
+    if not 0 <= nanosec < NS_PER_S:
+        raise InvalidMessage(f"time stamp nanosec={nanosec} not in [0, 1e9)")
+    return sec * NS_PER_S + nanosec
 
 
 def check_finite(values: Sequence[float], what: str) -> None:

@@ -13,21 +13,10 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
-from usv_msgs_py.conventions import (
-    WORLD_FRAME,
-    InvalidMessage,
-    check_finite,
-    check_frame,
-    set_yaw,
-    yaw_of,
-)
-from usv_msgs_py.frames import enu_pose_to_ned, ned_pose_to_enu
-from usv_msgs_py.stamps import (
-    NS_PER_S,
-    seconds_to_nanoseconds,
-    seconds_to_time,
-    time_to_nanoseconds,
-)
+from usv_msgs_py.conventions import WORLD_FRAME, set_yaw
+from usv_msgs_py.frames import ned_pose_to_enu
+from usv_msgs_py.path_arrays import reference_from_arrays
+from usv_msgs_py.stamps import seconds_to_nanoseconds, seconds_to_time
 
 __all__ = [
     "path_from_reference",
@@ -94,7 +83,9 @@ def reference_from_path(
     """Read a sampled NED reference trajectory from a ``nav_msgs/Path`` in world ENU.
 
     Each pose's own ``header.frame_id`` must equal the expected frame or be empty (empty
-    inherits the Path's frame). Pose z and roll/pitch are ignored (must be finite).
+    inherits the Path's frame). Pose z and roll/pitch are ignored (must be finite). The rules
+    are :func:`usv_msgs_py.path_arrays.reference_from_arrays`'s, shared with the raw-CDR
+    decoder :func:`usv_msgs_py.cdr.reference_from_path_cdr` (the fast way for a node).
 
     Args:
         msg: the message.
@@ -109,25 +100,18 @@ def reference_from_path(
             a zero-norm quaternion, an invalid stamp, or stamps not strictly increasing
             (the reason names the first offending index).
     """
-    check_frame(msg.header.frame_id, frame_id, "path header.frame_id")
-    n = len(msg.poses)
-    if n == 0:
-        raise InvalidMessage("path is empty")
-    ns = np.empty(n, dtype=np.int64)
-    enu = np.empty((n, 3))
-    for k, ps in enumerate(msg.poses):
-        if ps.header.frame_id and frame_id is not None:
-            check_frame(ps.header.frame_id, frame_id, f"poses[{k}].header.frame_id")
-        try:
-            ns[k] = time_to_nanoseconds(ps.header.stamp)
-        except InvalidMessage as exc:
-            raise InvalidMessage(f"poses[{k}]: {exc}") from None
-        if k > 0 and ns[k] <= ns[k - 1]:
-            kind = "duplicate" if ns[k] == ns[k - 1] else "decreasing"
-            raise InvalidMessage(f"path stamps not strictly increasing: {kind} at index {k}")
-        p = ps.pose.position
-        check_finite((p.x, p.y, p.z), f"poses[{k}] position")
-        yaw = yaw_of(ps.pose.orientation, f"poses[{k}] orientation")
-        enu[k] = (p.x, p.y, yaw)
-    stamps = np.array([int(v) / NS_PER_S for v in ns])
-    return stamps, enu_pose_to_ned(enu)
+    poses = msg.poses
+    n = len(poses)
+    sec = np.empty(n, dtype=np.int64)
+    nanosec = np.empty(n, dtype=np.int64)
+    position = np.empty((n, 3))
+    orientation = np.empty((n, 4))
+    frames: dict[str, int] = {}
+    for k, ps in enumerate(poses):
+        stamp, p, q = ps.header.stamp, ps.pose.position, ps.pose.orientation
+        frames.setdefault(ps.header.frame_id, k)
+        sec[k], nanosec[k] = stamp.sec, stamp.nanosec
+        position[k] = (p.x, p.y, p.z)
+        orientation[k] = (q.x, q.y, q.z, q.w)
+    return reference_from_arrays(msg.header.frame_id, frames, sec, nanosec, position,
+                                 orientation, frame_id)

@@ -13,7 +13,7 @@ from fractions import Fraction
 
 from builtin_interfaces.msg import Time
 
-from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.conventions import NS_PER_S, stamp_nanoseconds
 
 __all__ = [
     "NS_PER_S",
@@ -24,8 +24,6 @@ __all__ = [
 ]
 
 
-#: Nanoseconds per second.
-NS_PER_S = 1_000_000_000
 _INT32_MAX = 2**31 - 1
 
 
@@ -41,12 +39,7 @@ def time_to_nanoseconds(stamp: Time) -> int:
     Raises:
         InvalidMessage: if ``sec`` is negative or ``nanosec`` is not in ``[0, 1e9)``.
     """
-    sec, nsec = int(stamp.sec), int(stamp.nanosec)
-    if sec < 0:
-        raise InvalidMessage(f"negative time stamp sec={sec}")
-    if not 0 <= nsec < NS_PER_S:
-        raise InvalidMessage(f"time stamp nanosec={nsec} not in [0, 1e9)")
-    return sec * NS_PER_S + nsec
+    return stamp_nanoseconds(stamp.sec, stamp.nanosec)
 
 
 def time_to_seconds(stamp: Time) -> float:

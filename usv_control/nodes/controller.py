@@ -14,12 +14,23 @@ warned about (throttled), a non-finite command (or an overflow inside the law, e
 finite but huge state) is never published: the law is reset and zero thrust sent, counted as
 ``non_finite_commands``; and the node commands zero thrust when it has had no valid state or
 reference for ``input_timeout_s``.
+
+Reference paths are taken in off the control thread: the subscription delivers raw CDR,
+which a thread of its own (:class:`_LatestWork`) decodes straight into arrays
+(:func:`usv_msgs_py.cdr.reference_from_path_cdr`) and turns into a spline; the new reference
+replaces the old one in one assignment, between two control steps, and a step reads it once.
+A path that arrives while the previous one is still being taken in replaces it in the queue
+(``superseded_paths``), so a planner publishing faster than the intake never builds a
+backlog. ``/diagnostics`` reports the longest gap between control steps of each window
+(``max_step_gap_ms``) and the cost of the last intake (``path_intake_ms``).
 """
 
 from __future__ import annotations
 
 import sys
+import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -33,9 +44,9 @@ from usv_control.control.controllers import controller_config, make_controller
 from usv_control.control.trajectories import SampledReference
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import build, specs_of
+from usv_msgs_py.cdr import reference_from_path_cdr
 from usv_msgs_py.conventions import InvalidMessage
 from usv_msgs_py.odometry import state_from_odometry
-from usv_msgs_py.path import reference_from_path
 from usv_msgs_py.qos import (
     ANALYSIS_QOS,
     COMMAND_PUBLISHER_QOS,
@@ -51,6 +62,57 @@ __all__ = ["ControllerNode", "main"]
 
 _NODE_KEYS = {s.name for s in specs_of(ControllerNodeConfig)}
 _ZERO = np.zeros(3)
+#: Longest wait [s] for the path intake thread when the node is destroyed.
+_INTAKE_JOIN_S = 2.0
+
+
+class _LatestWork:
+    """Runs ``work(item)`` on a thread of its own for the newest submitted item only.
+
+    :meth:`submit` never blocks on the work: an item still waiting when a newer one comes is
+    dropped and counted in :attr:`superseded`. ``work`` must not raise (after :meth:`stop`,
+    an error of a work still running is swallowed).
+    """
+
+    def __init__(self, work: Callable[[bytes], None], name: str) -> None:
+        self._work = work
+        self._cond = threading.Condition()
+        self._item: bytes | None = None
+        self._stopped = False
+        self.superseded = 0
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def submit(self, item: bytes) -> None:
+        """Queue ``item``, replacing one not yet started."""
+        with self._cond:
+            if self._item is not None:
+                self.superseded += 1
+            self._item = item
+            self._cond.notify()
+
+    def stop(self, timeout_s: float) -> None:
+        """Drop what is queued, let the running work end (at most ``timeout_s``), stop."""
+        with self._cond:
+            self._stopped = True
+            self._item = None
+            self._cond.notify()
+        self._thread.join(timeout_s)
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                while self._item is None and not self._stopped:
+                    self._cond.wait()
+                if self._stopped:
+                    return
+                item, self._item = self._item, None
+            try:
+                self._work(item)
+            except Exception:
+                if not self._stopped:  # a bug: let it show
+                    raise
+                return  # the node went away under a long work (e.g. its logger)
 
 
 class ControllerNode(Node):
@@ -82,14 +144,21 @@ class ControllerNode(Node):
         self._decode = jazzy_typestore().deserialize_cdr
         self.create_subscription(Odometry, "odom", self._on_odometry_cdr, ODOMETRY_QOS,
                                  raw=True)
-        self.create_subscription(Path, "reference_path", self._on_path, PATH_QOS)
+        # paths: raw CDR too, taken in on their own thread (see the module docstring)
+        self._intake = _LatestWork(self._take_path, "usv_controller_path_intake")
+        self.create_subscription(Path, "reference_path", self._intake.submit, PATH_QOS,
+                                 raw=True)
         self._state = None          # (eta, nu, stamp_s) of the last valid odometry
+        # replaced whole by the intake thread; a control step reads it once
         self._reference: SampledReference | None = None
         self._last_stamp = None
         self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
                          "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
                          "ended_path": 0, "overruns": 0, "resets": 0,
-                         "non_finite_commands": 0}
+                         "non_finite_commands": 0, "paths": 0}
+        self._path_intake_s: float | None = None  # cost of the last accepted path's intake
+        self._last_step_wall: float | None = None  # time.monotonic() of the last command
+        self._max_step_gap = 0.0  # longest gap between commands in this diagnostics window
         self._answered_stamp = None  # odometry trigger: stamp of the last state answered
         self._status = ("starting", DiagnosticStatus.WARN)
         self._step_cost = 0.0
@@ -155,16 +224,33 @@ class ControllerNode(Node):
         if odometry_trigger:
             self._control(stamp_hint=stamp)
 
-    def _on_path(self, msg: Path) -> None:
+    def _take_path(self, data: bytes) -> None:
+        """Intake thread: decode a raw ``nav_msgs/Path``, build and swap in its reference."""
+        start = time.perf_counter()
         try:
-            stamps, poses = reference_from_path(msg, self.config.world_frame)
-            self._reference = SampledReference(stamps, poses)
+            stamps, poses = reference_from_path_cdr(data, self.config.world_frame)
+            reference = SampledReference(stamps, poses)
         except (InvalidMessage, ValueError) as exc:
             self.counters["invalid_path"] += 1
             self.get_logger().warn(f"ignoring reference path: {exc}", throttle_duration_sec=2.0)
             return
+        except Exception as exc:  # a bug must not end the intake thread silently
+            self.counters["invalid_path"] += 1
+            self.get_logger().error(f"ignoring reference path: {type(exc).__name__}: {exc}",
+                                    throttle_duration_sec=2.0)
+            return
+        self._reference = reference  # one assignment: a step sees the old or the new one
+        self._path_intake_s = time.perf_counter() - start
+        self.counters["paths"] += 1
         self.get_logger().info(f"reference path: {len(stamps)} poses over "
-                               f"[{stamps[0]:.2f}, {stamps[-1]:.2f}] s")
+                               f"[{stamps[0]:.2f}, {stamps[-1]:.2f}] s, taken in in "
+                               f"{1e3 * self._path_intake_s:.1f} ms",
+                               throttle_duration_sec=10.0)
+
+    def destroy_node(self) -> None:
+        """Stop the path intake thread, then destroy the node."""
+        self._intake.stop(_INTAKE_JOIN_S)
+        super().destroy_node()
 
     def _on_timer(self) -> None:
         start = time.perf_counter()
@@ -176,20 +262,27 @@ class ControllerNode(Node):
 
     # ----------------------------------------------------------------------- control
 
-    def _valid_inputs(self, t: float) -> str | None:
-        """None when state and reference are usable at time ``t``, else the reason."""
+    def _valid_inputs(self, t: float, reference: SampledReference | None) -> str | None:
+        """None when state and ``reference`` are usable at time ``t``, else the reason."""
         if self._state is None:
             return "no valid odometry yet"
         if t - self._state[2] > self.config.input_timeout_s:
             self.counters["stale_odometry"] += 1
             return f"odometry is {t - self._state[2]:.2f} s old"
-        if self._reference is None:
+        if reference is None:
             return "no valid reference path yet"
-        if not self._reference.covers(t):
+        if not reference.covers(t):
             self.counters["ended_path"] += 1
-            return (f"reference path covers [{self._reference.start:.2f}, "
-                    f"{self._reference.end:.2f}] s, not t = {t:.2f} s")
+            return (f"reference path covers [{reference.start:.2f}, "
+                    f"{reference.end:.2f}] s, not t = {t:.2f} s")
         return None
+
+    def _stepped(self) -> None:
+        """Note a command sent now (for ``max_step_gap_ms``)."""
+        now = time.monotonic()
+        if self._last_step_wall is not None:
+            self._max_step_gap = max(self._max_step_gap, now - self._last_step_wall)
+        self._last_step_wall = now
 
     def _subscribers_ready(self) -> bool:
         """Start gate: enough subscribers on cmd_wrench and on the diagnostics vectors."""
@@ -206,7 +299,8 @@ class ControllerNode(Node):
                 self._status = ("waiting for subscribers", DiagnosticStatus.WARN)
                 return
             self._ready = True
-        problem = self._valid_inputs(t)
+        reference = self._reference  # read once: the intake thread may swap it any time
+        problem = self._valid_inputs(t, reference)
         if problem is not None:
             self._status = (problem, DiagnosticStatus.WARN)
             if self.config.trigger is Trigger.ODOMETRY and self.counters["steps"] == 0:
@@ -214,10 +308,11 @@ class ControllerNode(Node):
             self.get_logger().warn(f"zero thrust: {problem}", throttle_duration_sec=2.0)
             self.counters["fallback_steps"] += 1
             self._cmd_pub.publish(wrench_from_tau(_ZERO))
+            self._stepped()
             self._answered_stamp = stamp_hint
             return
         eta, nu, _ = self._state
-        ref = self._reference.sample(t)
+        ref = reference.sample(t)
         try:
             tau = self._law.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
         except ArithmeticError:  # e.g. a power of a huge (but finite) error overflows
@@ -233,6 +328,7 @@ class ControllerNode(Node):
             self._status = ("tracking", DiagnosticStatus.OK)
         self.counters["steps"] += 1
         self._cmd_pub.publish(wrench_from_tau(tau))  # first: the vessel waits for it
+        self._stepped()
         self._answered_stamp = stamp_hint
         if listened(self._stamped_pub):
             self._stamped_pub.publish(wrench_stamped_from_tau(tau, t, self.config.body_frame))
@@ -252,12 +348,28 @@ class ControllerNode(Node):
 
     # ------------------------------------------------------------------- diagnostics
 
+    def _step_gap_text(self) -> str:
+        """Longest gap [ms] between commands in the window now ending; starts a new one.
+
+        A gap still open (no command since the last one) counts with its length so far, so a
+        controller that stopped stepping shows it; ``n/a`` before the first command.
+        """
+        if self._last_step_wall is None:
+            return "n/a"
+        gap = max(self._max_step_gap, time.monotonic() - self._last_step_wall)
+        self._max_step_gap = 0.0
+        return f"{1e3 * gap:.1f}"
+
     def _publish_diagnostics(self) -> None:
         message, level = self._status
         values = {"controller": self._law.name, "rate_hz": f"{self.config.rate_hz:g}",
                   "trigger": self.config.trigger.value,
                   "last_step_cost_ms": f"{1e3 * self._step_cost:.3f}",
-                  **{k: str(v) for k, v in self.counters.items()}}
+                  "max_step_gap_ms": self._step_gap_text(),
+                  "path_intake_ms": "n/a" if self._path_intake_s is None
+                  else f"{1e3 * self._path_intake_s:.3f}",
+                  **{k: str(v) for k, v in self.counters.items()},
+                  "superseded_paths": str(self._intake.superseded)}
         st = self._law.state
         if st is not None:
             values["tracking_error_ned"] = np.array2string(st.error, precision=4)
