@@ -620,25 +620,50 @@ def test_sigterm_closes_cleanly_with_explicit_topics(
         (i % 1000) * 1_000_000 for i in range(50)]
 
 
+def _usv(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "usv_control.apps.cli", *args],
+                          capture_output=True, text=True, timeout=120)
+
+
 @pytest.mark.parametrize("domain", [63])
 def test_sigkill_keeps_flushed_messages(ros_env: dict, ros_node, tmp_path: Path) -> None:
+    """A recorder killed mid-stream: its flushed chunks are read, ``usv bag recover`` closes it."""
     from nav_msgs.msg import Odometry
 
-    msgs = [_ros_odom(i) for i in range(300)]
+    msgs = [_ros_odom(i) for i in range(600)]
     odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos(depth=len(msgs)))
     with recorder(ros_env, tmp_path, "flush_period_s:=0.1") as (proc, bag):
         _wait(lambda: odom_pub.get_subscription_count() >= 1, 30, "match /odom", proc)
-        for m in msgs:
+        for m in msgs[:300]:
             odom_pub.publish(m)
         _acked(odom_pub, 30)
-        _wait_written(bag, {"/odom": len(msgs)}, proc)
-        assert _written(bag) == {"/odom": len(msgs)}
+        _wait_written(bag, {"/odom": 300}, proc)
+        for m in msgs[300:]:  # the stream goes on while the recorder dies
+            odom_pub.publish(m)
         proc.kill()
         assert proc.wait(timeout=10) == -signal.SIGKILL
     assert not (bag / "metadata.yaml").exists()
-    _assert_same_cdr([d for _, d in read_bag(bag, raw=True)["/odom"]], msgs, ODOM)
-    assert recover_bag(bag) == {"/odom": len(msgs)}
-    assert len(read_bag(tmp_path / "bag_recovered")["/odom"]) == len(msgs)
+    kept = [d for _, d in read_bag(bag, raw=True)["/odom"]]
+    assert 300 <= len(kept) <= len(msgs)  # every flushed chunk, nothing invented
+    _assert_same_cdr(kept, msgs[:len(kept)], ODOM)
+
+    info = _usv("bag", "info", str(bag))
+    assert info.returncode == 0, info.stderr
+    assert "NOT closed" in info.stdout and f"usv bag recover {bag}" in info.stdout
+    out = tmp_path / "fixed"
+    rec = _usv("bag", "recover", str(bag), "--out", str(out))
+    assert rec.returncode == 0, rec.stderr
+    assert f"recovered {len(kept)} messages on 1 topics" in rec.stdout
+    assert (out / "metadata.yaml").exists()
+    assert [d for _, d in read_bag(out, raw=True)["/odom"]] == kept
+    assert "NOT closed" not in _usv("bag", "info", str(out)).stdout
+    for args, needle in (((str(bag), "--out", str(out)), "exists"),  # never overwritten
+                         ((str(out),), "nothing to recover")):       # already closed
+        again = _usv("bag", "recover", *args)
+        assert again.returncode == 2 and needle in again.stderr
+        assert len(again.stderr.strip().splitlines()) == 1
+    assert recover_bag(bag) == {"/odom": len(kept)}  # the library call, default folder
+    assert len(read_bag(tmp_path / "bag_recovered")["/odom"]) == len(kept)
 
 
 @pytest.mark.parametrize("domain", [64])

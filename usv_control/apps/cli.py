@@ -107,6 +107,25 @@ def _bag_export(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bag_recover(args: argparse.Namespace) -> int:
+    from usv_control.bags.info import BagError, is_closed, open_bag_file
+    from usv_control.bags.recovery import recover_bag
+
+    folder, mcap = open_bag_file(args.bag)
+    if is_closed(mcap):
+        raise BagError(f"{folder}: the bag is closed (its writer finished it); nothing to "
+                       "recover")
+    out = args.out or str(folder.with_name(folder.name + "_recovered"))
+    counts = recover_bag(folder, out)
+    if not counts:
+        raise BagError(f"{folder}: no complete chunk to recover (the writer was killed before "
+                       "its first flush)")
+    print(f"recovered {sum(counts.values())} messages on {len(counts)} topics into {out}")
+    for topic, n in sorted(counts.items()):
+        print(f"{n:>8}  {topic}")
+    return 0
+
+
 def _bag_replay(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -202,6 +221,11 @@ def build_parser() -> argparse.ArgumentParser:
     ex.add_argument("--out", required=True, help="output folder")
     ex.add_argument("--topics", nargs="+", default=None, help="only these topics")
     ex.set_defaults(func=_bag_export)
+    rc = bsub.add_parser("recover", help="rewrite an unfinished bag (recorder killed) as a "
+                         "closed one, up to its last complete chunk")
+    rc.add_argument("bag", help="bag folder or .mcap file")
+    rc.add_argument("--out", default=None, help="new bag folder (default: <bag>_recovered)")
+    rc.set_defaults(func=_bag_recover)
     rp = bsub.add_parser("replay", help="publish the recorded messages over DDS")
     rp.add_argument("bag", help="bag folder or .mcap file")
     rp.add_argument("--rate", type=float, default=1.0, help="speed factor (default 1)")

@@ -21,8 +21,8 @@ from usv_control.bags.layout import locate_mcap, metadata_topics
 from usv_control.bags.scan import scan_mcap
 from usv_control.bags.typestore import jazzy_typestore
 
-__all__ = ["BagError", "BagSummary", "TopicStats", "format_summary", "open_bag_file",
-           "summarize_bag"]
+__all__ = ["BagError", "BagSummary", "TopicStats", "format_summary", "is_closed",
+           "open_bag_file", "summarize_bag"]
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 #: A log-time step larger than this many typical steps is a gap (reception jitters).
@@ -102,7 +102,8 @@ def open_bag_file(path: str | Path) -> tuple[Path, Path]:
     return folder, mcap
 
 
-def _closed(mcap: Path) -> bool:
+def is_closed(mcap: Path) -> bool:
+    """True when the MCAP file ends with its closing magic (the writer finished it)."""
     size = mcap.stat().st_size
     if size < 2 * len(MCAP_MAGIC):
         return False
@@ -150,7 +151,7 @@ def summarize_bag(path: str | Path) -> BagSummary:
         BagError: Not a readable MCAP bag, or no message in it.
     """
     folder, mcap = open_bag_file(path)
-    closed = _closed(mcap)
+    closed = is_closed(mcap)
     per_topic: dict[str, tuple[str, list[int], list[bytes]]] = {}
     for m in scan_mcap(mcap):
         entry = per_topic.setdefault(m.topic, (m.msgtype, [], []))
@@ -158,8 +159,8 @@ def summarize_bag(path: str | Path) -> BagSummary:
         entry[2].append(m.data)
     notes = []
     if not closed:
-        notes.append("the bag was not closed (recorder killed?): read up to its last complete "
-                     "chunk; `usv_control.bags.recovery.recover_bag` rewrites it as a closed bag")
+        notes.append("the bag is unfinished (recorder killed?): read up to its last complete "
+                     f"chunk; `usv bag recover {folder}` rewrites it as a closed bag")
     if not per_topic:
         raise BagError(f"{mcap}: no readable message (empty or truncated before the first "
                        "complete chunk)")
