@@ -125,7 +125,7 @@ def test_truncated_and_foreign_bags_give_clear_errors(golden, tmp_path: Path) ->
     assert not s.closed
     odom = {t.topic: t for t in s.topics}["/odom"]
     assert 0 < odom.count < log.t.size
-    assert any("not closed" in n for n in s.notes)
+    assert any("unfinished" in n and f"usv bag recover {cut}" in n for n in s.notes)
     partial = runlog_from_bag(cut, "cut")  # still analysable up to the last chunk
     np.testing.assert_allclose(partial.eta, log.eta[: partial.t.size], rtol=0, atol=1e-12)
     foreign = tmp_path / "foreign"
