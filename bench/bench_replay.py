@@ -61,23 +61,11 @@ def make_bag(path: Path, rate_hz: float, duration_s: float, depth: int = 0) -> i
     """
     from nav_msgs.msg import Odometry
     from rclpy.serialization import serialize_message
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
 
-    from usv_control.bags.qos import qos_to_yaml
+    from usv_control.bags.qos import publisher_offer, qos_to_yaml
     from usv_control.bags.writer import BagWriter
 
-    inf = QosTime(9223372036, 854775807)
-    offer = Qos(history=QosHistory.KEEP_LAST, depth=depth, reliability=QosReliability.RELIABLE,
-                durability=QosDurability.VOLATILE, deadline=inf, lifespan=inf,
-                liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=inf,
-                avoid_ros_namespace_conventions=False)
+    offer = publisher_offer(depth=depth)
     n = int(round(rate_hz * duration_s)) + 1
     size = 0
     with BagWriter(path) as bag:

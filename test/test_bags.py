@@ -220,21 +220,9 @@ def _thin_bag(src: Path, dst: Path, topics: tuple[str, ...],
     ``/odom`` says what its publisher offered (reliable, keep-last 1, as the recorder stores
     it in ``metadata.yaml``); the other topics say nothing.
     """
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
+    from usv_control.bags.qos import publisher_offer, qos_to_yaml
 
-    from usv_control.bags.qos import qos_to_yaml
-
-    inf = QosTime(9223372036, 854775807)
-    offered = qos_to_yaml([Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE,
-                               QosDurability.VOLATILE, inf, inf, QosLiveliness.AUTOMATIC, inf,
-                               False)])
+    offered = qos_to_yaml([publisher_offer(depth=1)])
     types = {"/odom": "nav_msgs/msg/Odometry", "/cmd_wrench": "geometry_msgs/msg/Wrench"}
     recorded = read_bag(src, raw=True, topics=set(topics))
     thin = {topic: recorded[topic][::every] for topic in topics}

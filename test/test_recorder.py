@@ -23,12 +23,9 @@ import numpy as np
 import pytest
 import yaml
 from rosbags.interfaces import (
-    Qos,
     QosDurability,
     QosHistory,
-    QosLiveliness,
     QosReliability,
-    QosTime,
 )
 
 from usv_control.bags.errors import UnknownTypeError
@@ -38,6 +35,7 @@ from usv_control.bags.qos import (
     qos_from_yaml,
     qos_to_yaml,
 )
+from usv_control.bags.qos import publisher_offer as offer
 from usv_control.bags.reader import read_bag
 from usv_control.bags.recovery import recover_bag
 from usv_control.bags.scan import scan_mcap
@@ -46,23 +44,10 @@ from usv_control.bags.typestore import jazzy_typestore
 from usv_control.bags.writer import MAX_CHUNK_SIZE, BagWriter
 
 REPO = Path(__file__).resolve().parents[1]
-INF = QosTime(9223372036, 854775807)
 ODOM = "nav_msgs/msg/Odometry"
 WRENCH = "geometry_msgs/msg/Wrench"
 
 
-def offer(reliable: bool = True, latched: bool = False, depth: int = 0) -> Qos:
-    return Qos(
-        history=QosHistory.KEEP_LAST if depth else QosHistory.UNKNOWN,
-        depth=depth,
-        reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
-        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
-        deadline=INF,
-        lifespan=INF,
-        liveliness=QosLiveliness.AUTOMATIC,
-        liveliness_lease_duration=INF,
-        avoid_ros_namespace_conventions=False,
-    )
 
 
 # --------------------------------------------------------------------- messages (no ROS)

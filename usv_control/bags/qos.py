@@ -27,12 +27,34 @@ __all__ = [
     "SubscriptionQos",
     "choose_subscription_qos",
     "incompatible_offers",
+    "publisher_offer",
     "qos_from_yaml",
     "qos_to_yaml",
 ]
 
 #: ``rmw`` "infinite" duration (``RMW_DURATION_INFINITE``) as rosbag2 writes it.
 _INFINITE = QosTime(9223372036, 854775807)
+
+
+def publisher_offer(reliable: bool = True, latched: bool = False, depth: int = 0) -> Qos:
+    """The profile a publisher with these policies offers (rmw's infinite times elsewhere).
+
+    Args:
+        reliable: Reliable (else best effort).
+        latched: Transient local (else volatile).
+        depth: Keep-last depth; 0 for an unknown history (as some offers report it).
+    """
+    return Qos(
+        history=QosHistory.KEEP_LAST if depth else QosHistory.UNKNOWN,
+        depth=depth,
+        reliability=QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+        durability=QosDurability.TRANSIENT_LOCAL if latched else QosDurability.VOLATILE,
+        deadline=_INFINITE,
+        lifespan=_INFINITE,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=_INFINITE,
+        avoid_ros_namespace_conventions=False,
+    )
 
 
 @dataclass(frozen=True)
