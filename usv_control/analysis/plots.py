@@ -112,6 +112,17 @@ def _save(fig: Figure, path: Path) -> Path:
     return path
 
 
+def _finish_stack(fig: Figure, axes, labels: Sequence[str], title: str, path: Path) -> Path:
+    """Label and grid a 3-row stack of time plots, legend on top, title, then save."""
+    for i in range(3):
+        axes[i, 0].set_ylabel(labels[i])
+        axes[i, 0].grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[2, 0].set_xlabel("t [s]")
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
 def _plot_line(ax, t: np.ndarray, y: np.ndarray, **kwargs) -> None:
     td, yd = decimate(t, y)
     ax.plot(td, yd, **kwargs)
@@ -195,13 +206,8 @@ def _tracking(logs: Sequence[RunLog], path: Path) -> Path:
         for i in range(3):
             _plot_line(axes[i, 0], logs[j].t, logs[j].x_r[:, i],
                        label=_ref_label(logs, j, len(refs)), **_REF)
-    for i in range(3):
-        axes[i, 0].set_ylabel(labels[i])
-        axes[i, 0].grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="best", fontsize=8)
-    axes[2, 0].set_xlabel("t [s]")
-    fig.suptitle("Pose tracking x, y, ψ vs reference (world NED frame)")
-    return _save(fig, path)
+    return _finish_stack(fig, axes, labels,
+                         "Pose tracking x, y, ψ vs reference (world NED frame)", path)
 
 
 def _errors(logs: Sequence[RunLog], path: Path) -> Path:
@@ -258,13 +264,8 @@ def _velocities(logs: Sequence[RunLog], path: Path) -> Path:
         label = "ν_r = R(ψ_r)ᵀ ẋ_r" + ("" if len(refs) == 1 else f" ({logs[j].name})")
         for i in range(3):
             _plot_line(axes[i, 0], logs[j].t, nu_r[:, i], label=label, **_REF)
-    for i in range(3):
-        axes[i, 0].set_ylabel(labels[i])
-        axes[i, 0].grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="best", fontsize=8)
-    axes[2, 0].set_xlabel("t [s]")
-    fig.suptitle("Body velocities u, v, r vs reference (body FRD frame)")
-    return _save(fig, path)
+    return _finish_stack(fig, axes, labels,
+                         "Body velocities u, v, r vs reference (body FRD frame)", path)
 
 
 def _control(logs: Sequence[RunLog], path: Path) -> Path:
@@ -283,15 +284,10 @@ def _control(logs: Sequence[RunLog], path: Path) -> Path:
             ax.text(0.99, 0.95, f"y-limits clipped (0.5–99.5 % percentiles); peak |τ| = {peak:.4g}",
                     transform=ax.transAxes, ha="right", va="top", fontsize=8,
                     bbox={"facecolor": "white", "alpha": 0.8, "edgecolor": "none"})
-        ax.set_ylabel(labels[i])
-        ax.grid(True, alpha=0.3)
-    axes[0, 0].legend(loc="best", fontsize=8)
-    axes[2, 0].set_xlabel("t [s]")
     title = "Control input τ (body FRD frame) [N, N, N·m]"
     if clipped:
         title += f" — start-up peaks clipped on {', '.join(clipped)}"
-    fig.suptitle(title)
-    return _save(fig, path)
+    return _finish_stack(fig, axes, labels, title, path)
 
 
 def _uncertainty(logs: Sequence[RunLog], path: Path) -> Path | None:
