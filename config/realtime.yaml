@@ -13,6 +13,7 @@ usv_simulator:
 
 usv_controller:
   ros__parameters:
+    autostart: true                   # simulation: no operator needed to activate
     controller: rbf_ftfosmc
     rate_hz: 100.0                    # the control period of the fractional operators
     trigger: odometry

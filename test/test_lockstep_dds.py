@@ -109,21 +109,31 @@ def test_bringup_lockstep_records_and_exits_zero(tmp_path: Path) -> None:
     odom = stamps_ms("/odom")
     assert sorted(set(odom)) == steps  # every state, once each after the initial one
     assert odom[odom.count(0) - 1:] == steps and odom[:odom.count(0)] == [0] * odom.count(0)
-    assert len(data["/cmd_wrench"]) == 501  # one command per state, none lost
+    cmds = data["/cmd_wrench"]
+    assert len(cmds) == 502  # one command per state, none lost, and the zero of its shutdown
+    last = cmds[-1][1]
+    assert (last.force.x, last.force.y, last.torque.z) == (0.0, 0.0, 0.0)
     assert stamps_ms("/controller/command") == steps  # each stamped with its state's time
 
 
-def test_bringup_exits_nonzero_when_a_node_dies(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("old", "new", "says"), [
+    ("rate_hz: 1000.0", "rate_hz: -5.0", "refused a transition"),  # the controller's configure
+    ("circle_radius_m: 2.0", "circle_radius_m: -2.0", "died"),  # the trajectory node exits 2
+])
+def test_bringup_exits_nonzero_when_a_node_fails(tmp_path: Path, old: str, new: str,
+                                                 says: str) -> None:
     env = ros_env(23, tmp_path)
     bad = tmp_path / "bad.yaml"
-    bad.write_text(SCENARIO.read_text().replace("rate_hz: 1000.0", "rate_hz: -5.0"))
+    assert old in SCENARIO.read_text()
+    bad.write_text(SCENARIO.read_text().replace(old, new))
     proc = subprocess.run(
         [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(bad), "--domain", "23",
          "--log-dir", str(tmp_path / "logs")],
         cwd=REPO, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 1, proc.stdout + proc.stderr
-    assert "usv_controller" in proc.stdout and "died" in proc.stdout
-    assert "rate_hz" in (tmp_path / "logs" / "usv_controller.log").read_text()
+    assert says in proc.stdout, proc.stdout
+    node = "usv_controller" if "rate_hz" in old else "usv_trajectory"
+    assert old.split(":")[0] in (tmp_path / "logs" / f"{node}.log").read_text()
 
 
 def _node_pids(domain: int) -> list[int]:

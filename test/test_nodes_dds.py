@@ -516,7 +516,8 @@ def test_node_stops_cleanly_on_signal(tmp_path: Path, node: str, signame: str) -
     COMMAND_QOS, _, ODOMETRY_QOS, PATH_QOS = _qos()
     env = ros_env(_STOP_DOMAINS[node], tmp_path)
     bag = tmp_path / "bag"
-    args = {"recorder": ("-p", f"output:={bag}", "-p", "topics:=[/cmd_wrench]")}.get(node, ())
+    args = {"recorder": ("-p", f"output:={bag}", "-p", "topics:=[/cmd_wrench]"),
+            "controller": ("-p", "autostart:=true")}.get(node, ())  # active: the busy state
     module = {"simulator": SIMULATOR, "controller": CONTROLLER, "trajectory": TRAJECTORY,
               "recorder": RECORDER}[node]
     with processes(env, tmp_path) as start, probe(env) as p:

@@ -92,3 +92,16 @@ def test_cli_reports_bad_scenario_in_one_line(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "controller" in lines[0] and "rbf_ftfosmc" in lines[0]
+
+
+def test_only_the_simulation_files_arm_the_controller_at_start() -> None:
+    """Simulation configs autostart the managed controller; the real-vessel one never does."""
+    import yaml
+
+    root = Path(__file__).resolve().parents[1] / "config"
+    assert load_scenario(root / "scenarios" / "paper.yaml").controller_node.autostart
+    assert load_scenario(root / "realtime.yaml").controller_node.autostart
+    vessel = yaml.safe_load((root / "vessel.yaml").read_text())
+    assert "autostart" not in vessel["usv_controller"]["ros__parameters"]
+    assert "usv_simulator" not in vessel  # a vessel driver takes the simulator's place
+    assert not load_scenario(root / "vessel.yaml").controller_node.autostart

@@ -22,6 +22,7 @@ usv_trajectory:
 
 usv_controller:
   ros__parameters:
+    autostart: true                   # simulation: configure and activate at start
     controller: rbf_ftfosmc
     rate_hz: 1000.0
     nominal_model: B_completed

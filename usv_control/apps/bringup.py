@@ -22,9 +22,9 @@ from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
 
-__all__ = ["DEFAULT_DOMAIN", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES", "STACK_TOPICS",
-           "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory", "lockstep_overrides",
-           "ros_environment", "run_bringup"]
+__all__ = ["DEFAULT_DOMAIN", "MANAGED_NODES", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES",
+           "STACK_TOPICS", "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory",
+           "lockstep_overrides", "ros_environment", "run_bringup"]
 
 #: Python module of each node (the console scripts call their ``main``).
 NODE_MODULES = {
@@ -33,6 +33,8 @@ NODE_MODULES = {
     "usv_trajectory": "usv_control.nodes.trajectory",
     "usv_recorder": "usv_control.nodes.recorder",
 }
+#: Managed (lifecycle) nodes: ``usv bringup`` takes them through their transitions.
+MANAGED_NODES = ("usv_controller",)
 #: Topics of one vessel's stack (relative names), what ``usv demo`` records (no ``/clock``:
 #: lockstep runs on message stamps).
 STACK_TOPICS = ("odom", "cmd_wrench", "reference_path", "controller/command",
@@ -269,6 +271,43 @@ class ProcessGroup:
         self.stop()
 
 
+class _LifecycleDriver:
+    """Configures (and activates) the managed nodes from a ``usv lifecycle`` process."""
+
+    def __init__(self, nodes: Sequence[str], activate: bool, env: Mapping[str, str],
+                 log_dir: Path, say: Callable[[str], None]) -> None:
+        self.nodes, self.activate, self.say = nodes, activate, say
+        self.log_path = Path(log_dir) / "lifecycle.log"
+        with self.log_path.open("wb") as log:
+            self.proc = subprocess.Popen(_lifecycle_command(nodes, activate), env=dict(env),
+                                         stdout=log, stderr=subprocess.STDOUT)
+        self.done: bool | None = None
+
+    def poll(self) -> bool | None:
+        """None while it runs; then True once (all transitions done) or False (refused)."""
+        if self.done is not None or self.proc.poll() is None:
+            return None if self.done is None else True
+        self.done = self.proc.returncode == 0
+        for line in self.log_path.read_text(errors="replace").splitlines():
+            self.say(f"[lifecycle] {line}")
+        if self.done and not self.activate:
+            for name in self.nodes:
+                self.say(f"usv bringup: {name} is configured and inactive (no thrust); arm it "
+                         f"with: usv lifecycle set {name} activate (full ROS install: "
+                         f"ros2 lifecycle set {name} activate)")
+        return self.done
+
+    def stop(self) -> None:
+        """End the driver if it still runs (a signal came first)."""
+        if self.proc.poll() is None:
+            self.proc.terminate()
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
 @contextmanager
 def forwarded_signals() -> Iterator[list[int]]:
     """Collect SIGINT/SIGTERM while the block runs (the caller stops its nodes)."""
@@ -285,12 +324,28 @@ def forwarded_signals() -> Iterator[list[int]]:
             signal.signal(s, h)
 
 
+def _qualified(node: str, namespace: str | None) -> str:
+    ns = (namespace or "").strip("/")
+    return f"/{ns}/{node}" if ns else f"/{node}"
+
+
+def _lifecycle_command(nodes: Sequence[str], activate: bool) -> list[str]:
+    """The ``usv lifecycle`` process that configures (and activates) ``nodes`` in turn."""
+    transitions = ["configure", "activate"] if activate else ["configure"]
+    return [sys.executable, "-m", "usv_control.apps.lifecycle", "set", ",".join(nodes),
+            *transitions]
+
+
 def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | None = None,
                 record: Path | None = None, mode: str | None = None,
                 duration_s: float | None = None, localhost: bool = True,
                 log_dir: Path | None = None, echo: Callable[[str], None] | None = print,
-                poll_s: float = 0.05) -> int:
+                poll_s: float = 0.05, activate: bool = True, simulate: bool = True) -> int:
     """Run simulator, controller, trajectory (and a recorder) until stopped or a node dies.
+
+    The managed nodes (:data:`MANAGED_NODES`) start unconfigured whatever the scenario's
+    ``autostart`` says; bringup then configures and activates them through their lifecycle
+    services (with ``activate`` false it only configures them and says how to activate).
 
     Args:
         scenario: Parameter file with the ``usv_simulator``, ``usv_controller`` and
@@ -304,10 +359,13 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
         log_dir: Node logs (default ``runs/bringup_logs``).
         echo: Where prefixed node output goes (None: log files only).
         poll_s: How often the processes are checked [s].
+        activate: Activate the managed nodes after configuring them.
+        simulate: Start the simulator (False: a vessel driver publishes ``odom`` and takes
+            ``cmd_wrench`` instead).
 
     Returns:
         0 when stopped by a signal or when the simulation reached ``duration_s``; 1 when a
-        node died.
+        node died or a managed node refused a transition.
     """
     scenario = Path(scenario)
     if not scenario.is_file():
@@ -327,6 +385,14 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
         overrides["usv_simulator"]["mode"] = mode
     if duration_s is not None:
         overrides["usv_simulator"]["stop_after_s"] = repr(float(duration_s))
+    for node in MANAGED_NODES:
+        overrides[node]["autostart"] = "false"  # bringup drives the transitions
+    if not simulate:
+        if mode is not None or duration_s is not None:
+            raise ValueError("--mode and --duration drive the simulator; not with "
+                             "--no-simulator")
+        del overrides["usv_simulator"]
+    managed = [_qualified(n, namespace) for n in MANAGED_NODES]
     say = echo or (lambda _line: None)
     say(f"usv bringup: ROS_DOMAIN_ID={domain}, discovery "
         f"{'localhost only' if localhost else 'subnet'}, logs in {log_dir}")
@@ -337,11 +403,17 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
                 namespace=namespace))
         for node, params in overrides.items():
             group.start(NodeSpec(node, scenario, params, namespace))
+        driver = _LifecycleDriver(managed, activate, env, log_dir, say)
         while True:
             if signals:
                 say("usv bringup: stopping (signal)")
+                driver.stop()
                 group.stop()
                 return 0
+            if driver.poll() is False:
+                say("usv bringup: a managed node refused a transition; stopping the nodes")
+                group.stop()
+                return 1
             exited = group.exited()
             failed = {n: c for n, c in exited.items() if c != 0}
             if failed:

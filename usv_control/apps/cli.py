@@ -58,7 +58,8 @@ def _bringup(args: argparse.Namespace) -> int:
     return run_bringup(Path(args.scenario), domain=args.domain, namespace=args.namespace,
                        record=Path(args.record) if args.record else None, mode=args.mode,
                        duration_s=args.duration, localhost=not args.subnet,
-                       log_dir=Path(args.log_dir), echo=None if args.quiet else print)
+                       log_dir=Path(args.log_dir), echo=None if args.quiet else print,
+                       activate=not args.no_activate, simulate=not args.no_simulator)
 
 
 def _bag_info(args: argparse.Namespace) -> int:
@@ -196,7 +197,17 @@ def build_parser() -> argparse.ArgumentParser:
                     help="discover peers on the subnet (default: localhost only)")
     up.add_argument("--log-dir", default="runs/bringup_logs", help="node logs")
     up.add_argument("--quiet", action="store_true", help="node output to the log files only")
+    up.add_argument("--no-simulator", action="store_true",
+                    help="leave the simulator out: a vessel driver publishes odom and takes "
+                    "cmd_wrench")
+    up.add_argument("--no-activate", action="store_true",
+                    help="configure the managed nodes but leave them inactive (no thrust)")
     up.set_defaults(func=_bringup)
+
+    from usv_control.apps.lifecycle import build_parser as lifecycle_parser
+
+    lifecycle_parser(sub.add_parser("lifecycle", help="state and transitions of managed "
+                                    "nodes (what ros2 lifecycle does)"))
 
     bag = sub.add_parser("bag", help="inspect, replay, analyse and export recorded bags")
     bsub = bag.add_subparsers(dest="bag_command", required=True)

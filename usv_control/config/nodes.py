@@ -122,6 +122,8 @@ class ControllerNodeConfig:
                                          "this many subscribers (vessel, recorder)", 0, 100)
     min_diagnostics_subscribers: int = param(0, "and when every controller/* topic has this "
                                              "many", 0, 100)
+    autostart: bool = param(False, "configure and activate at start (simulation); false on a "
+                            "real vessel: commands start only when an operator activates")
 
 
 class SimMode(enum.Enum):

@@ -30,6 +30,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
+from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError, ParamSpec
 
 __all__ = ["ParameterSet", "analysis_publisher", "listened", "run_node"]
@@ -63,31 +64,46 @@ class ParameterSet:
         specs: Declarations.
         dynamic: Names that may change at run time (the rest are read-only); ``None``
             means all are read-only.
-        on_change: Called with ``{name: value}`` after an accepted run-time change; it may
-            raise :class:`ParamError` to refuse the change (e.g. a cross-field check).
+        on_change: Called with ``({name: value}, changed names)`` before a run-time change
+            is accepted; it may raise :class:`ParamError` to refuse it (a cross-field check,
+            or a parameter that cannot change in the node's current state).
+        defer_errors: Keep going on a refused start-up value (a managed node, which reports
+            it when asked to configure): the parameter keeps its default, the one-line reason
+            is kept in :attr:`problems` until a valid value is set.
     """
 
     def __init__(self, node: Node, specs: Iterable[ParamSpec],
                  dynamic: Iterable[str] | None = None,
-                 on_change: Callable[[dict[str, Any]], None] | None = None) -> None:
+                 on_change: Callable[[dict[str, Any], set[str]], None] | None = None,
+                 defer_errors: bool = False) -> None:
         self._node = node
         self._specs = {s.name: s for s in specs}
         dynamic = set(dynamic or ())
         self._on_change = on_change
         self.values: dict[str, Any] = {}
+        #: ``name -> reason`` of start-up values refused (only with ``defer_errors``).
+        self.problems: dict[str, str] = {}
         where = f"{node.get_name()}: "
         for name, spec in self._specs.items():
             default = list(spec.default) if spec.kind is tuple else spec.default
             if default == []:  # an empty list has no type of its own
                 default = rclpy.parameter.Parameter.Type.DOUBLE_ARRAY
+            descriptor = _descriptor(spec, name not in dynamic)
             try:
-                param = node.declare_parameter(name, default,
-                                               _descriptor(spec, name not in dynamic))
+                param = node.declare_parameter(name, default, descriptor)
+                value = _plain(param.value)
+                self.values[name] = spec.validate(() if value is None else value, where)
             except Exception as exc:  # rclpy raises several types for bad overrides
-                raise ParamError(f"{where}{name}: {_declare_error(exc)}; expected "
-                                 f"{spec.range_text()}") from None
-            value = _plain(param.value)
-            self.values[name] = spec.validate(() if value is None else value, where)
+                reason = str(exc) if isinstance(exc, ParamError) else (
+                    f"{where}{name}: {_declare_error(exc)}; expected {spec.range_text()}")
+                if not defer_errors:
+                    raise ParamError(reason) from None
+                self.problems[name] = reason
+                if not node.has_parameter(name):
+                    node.declare_parameter(name, default, descriptor, ignore_override=True)
+                else:
+                    node.set_parameters([rclpy.parameter.Parameter(name, value=default)])
+                self.values[name] = spec.default
         node.add_on_set_parameters_callback(self._validate)
 
     def _validate(self, params: Sequence[rclpy.parameter.Parameter]) -> SetParametersResult:
@@ -102,10 +118,12 @@ class ParameterSet:
                 return SetParametersResult(successful=False, reason=str(exc))
         if changes and self._on_change is not None:
             try:
-                self._on_change({**self.values, **changes})
+                self._on_change({**self.values, **changes}, set(changes))
             except (ParamError, ValueError) as exc:
                 return SetParametersResult(successful=False, reason=str(exc))
         self.values.update(changes)
+        for name in changes:
+            self.problems.pop(name, None)
         return SetParametersResult(successful=True)
 
 
@@ -195,7 +213,11 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> 
     subscribers acknowledged what it published, is destroyed, and only then is the context
     shut down. A signal during start-up stops the node as soon as it is built.
 
-    Returns 0 on a clean stop (SIGINT/SIGTERM), 2 on a configuration error.
+    A managed node (:class:`ManagedNode`) is started with :meth:`ManagedNode.start` (its
+    ``autostart``) and taken through its shutdown transition before it is destroyed.
+
+    Returns 0 on a clean stop (SIGINT/SIGTERM), 2 on a configuration error, 1 when an
+    autostarted node failed to activate.
     """
     args = list(sys.argv if argv is None else argv)
     problem = _params_file_problem(args)
@@ -221,6 +243,8 @@ def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
     code = 0
     try:
         node = factory()
+        if isinstance(node, ManagedNode):
+            node.start()  # autostart: configure and activate, else stay unconfigured
         executor = rclpy.executors.SingleThreadedExecutor()  # callbacks run one at a time
         executor.add_node(node)
         while stop.signum is None:
@@ -228,6 +252,9 @@ def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
     except ParamError as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
+    except ManagedNode.TransitionFailed as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except SystemExit as exc:  # a node ends its own run (e.g. the simulator's stop time)
@@ -239,6 +266,8 @@ def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
             if stop.signum is not None:
                 node.get_logger().info(f"{signal.Signals(stop.signum).name}: stopping")
             if node.context.ok():
+                if isinstance(node, ManagedNode):
+                    node.stop()  # shutdown transition: the safe command first if active
                 _deliver(node, _FLUSH_TIMEOUT_S)
             node.destroy_node()
         rclpy.try_shutdown()
@@ -269,13 +298,16 @@ def listened(publisher: Any) -> bool:
     return publisher.get_subscription_count() > 0
 
 
-def analysis_publisher(node: Node, msg_type: Any, topic: str, qos: Any) -> Any:
+def analysis_publisher(node: Node, msg_type: Any, topic: str, qos: Any,
+                       managed: bool = False) -> Any:
     """A publisher for analysis-only topics (ground truth, diagnostics vectors).
 
     It has no QoS event handlers: rclpy otherwise adds two waitables per publisher to every
     executor spin, which costs more than the control step at 1 kHz. The interface topics
     (odom, cmd_wrench, reference_path) keep theirs, so QoS mismatches there are reported.
+    With ``managed`` it is a lifecycle publisher of the (lifecycle) ``node``: silent unless
+    the node is active.
     """
-    return node.create_publisher(msg_type, topic, qos,
-                                 event_callbacks=PublisherEventCallbacks(
-                                     use_default_callbacks=False))
+    create = node.create_lifecycle_publisher if managed else node.create_publisher
+    return create(msg_type, topic, qos,
+                  event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))

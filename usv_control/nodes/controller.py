@@ -36,14 +36,14 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
-from rclpy.node import Node
 
 from usv_control.bags.typestore import jazzy_typestore
 from usv_control.config.nodes import ControllerNodeConfig, Trigger, controller_node_param_specs
 from usv_control.control.controllers import controller_config, make_controller
 from usv_control.control.trajectories import SampledReference
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
-from usv_control.params import build, specs_of
+from usv_control.nodes.managed import ManagedNode
+from usv_control.params import ParamError, build, specs_of
 from usv_msgs_py.cdr import reference_from_path_cdr
 from usv_msgs_py.conventions import InvalidMessage
 from usv_msgs_py.odometry import state_from_odometry
@@ -61,6 +61,8 @@ from usv_msgs_py.wrench import wrench_from_tau, wrench_stamped_from_tau
 __all__ = ["ControllerNode", "main"]
 
 _NODE_KEYS = {s.name for s in specs_of(ControllerNodeConfig)}
+#: Parameters only an unconfigured node takes (the law's kind and the node settings).
+_READ_AT_CONFIGURE = (_NODE_KEYS | {"controller"}) - {"autostart"}
 _ZERO = np.zeros(3)
 #: Longest wait [s] for the path intake thread when the node is destroyed.
 _INTAKE_JOIN_S = 2.0
@@ -115,72 +117,154 @@ class _LatestWork:
                 return  # the node went away under a long work (e.g. its logger)
 
 
-class ControllerNode(Node):
-    """Runs one core controller object on live odometry and reference paths."""
+class ControllerNode(ManagedNode):
+    """Runs one core controller object on live odometry and reference paths (managed node).
+
+    Parameters are declared at start; configure validates them and builds the law, the
+    publishers and subscriptions; only an active node publishes commands (see
+    :mod:`usv_control.nodes.managed`). Gains may change in any state (a configured law is
+    rebuilt from rest); the node settings and the law's kind only while unconfigured.
+    """
 
     def __init__(self) -> None:
         super().__init__("usv_controller")
         specs = controller_node_param_specs()
-        dynamic = [s.name for s in specs if s.name not in _NODE_KEYS and s.name != "controller"]
-        self._params = ParameterSet(self, specs, dynamic=dynamic, on_change=self._reconfigure)
-        values = self._params.values
-        self.config: ControllerNodeConfig = build(
-            ControllerNodeConfig, {k: v for k, v in values.items() if k in _NODE_KEYS},
-            where="usv_controller.")
-        self.period = 1.0 / self.config.rate_hz
-        self._law = self._make_law(values)
-        self._cmd_pub = self.create_publisher(Wrench, "cmd_wrench", COMMAND_PUBLISHER_QOS)
-        self._stamped_pub = analysis_publisher(self, WrenchStamped, "controller/command",
-                                                  ANALYSIS_QOS)
-        self._err_pub = analysis_publisher(self, Vector3Stamped, "controller/tracking_error",
-                                              ANALYSIS_QOS)
-        self._surf_pub = analysis_publisher(self, Vector3Stamped, "controller/sliding_surface",
-                                               ANALYSIS_QOS)
-        self._est_pub = analysis_publisher(self, Vector3Stamped, "controller/uncertainty_estimate",
-                                              ANALYSIS_QOS)
+        self._params = ParameterSet(self, specs, dynamic=[s.name for s in specs],
+                                    on_change=self._on_parameters, defer_errors=True)
+        self.config: ControllerNodeConfig | None = None  # set by configure
+        self.period = 0.0
+        self._law = None
+        self._active = False
+        self._own_pubs: list = []
+        self._own_subs: list = []
+        self._intake: _LatestWork | None = None
+        self._control_timer = None
+        # /diagnostics in every state (it reports the state); the rest is built by configure
         self._diag_pub = analysis_publisher(self, DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self._diag_timer = None
+        period = self._params.values["diagnostics_period_s"]
+        self._set_diagnostics_period(period)
         # raw CDR, decoded by rosbags' deserializer: about 3x faster than rclpy's conversion
         # of the Odometry covariances into Python objects, on every control step
         self._decode = jazzy_typestore().deserialize_cdr
-        self.create_subscription(Odometry, "odom", self._on_odometry_cdr, ODOMETRY_QOS,
-                                 raw=True)
-        # paths: raw CDR too, taken in on their own thread (see the module docstring)
-        self._intake = _LatestWork(self._take_path, "usv_controller_path_intake")
-        self.create_subscription(Path, "reference_path", self._intake.submit, PATH_QOS,
-                                 raw=True)
+        self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
+                         "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
+                         "ended_path": 0, "overruns": 0, "resets": 0,
+                         "non_finite_commands": 0, "paths": 0, "activations": 0}
+        self._forget_inputs()
+        self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
+        self._step_cost = 0.0
+        self._path_intake_s: float | None = None  # cost of the last accepted path's intake
+        self._last_step_wall: float | None = None  # time.monotonic() of the last command
+        self._max_step_gap = 0.0  # longest gap between commands in this diagnostics window
+        self._active_since: float | None = None  # node-clock time of the last activation
+
+    def _forget_inputs(self) -> None:
         self._state = None          # (eta, nu, stamp_s) of the last valid odometry
         # replaced whole by the intake thread; a control step reads it once
         self._reference: SampledReference | None = None
         self._last_stamp = None
-        self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
-                         "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
-                         "ended_path": 0, "overruns": 0, "resets": 0,
-                         "non_finite_commands": 0, "paths": 0}
-        self._path_intake_s: float | None = None  # cost of the last accepted path's intake
-        self._last_step_wall: float | None = None  # time.monotonic() of the last command
-        self._max_step_gap = 0.0  # longest gap between commands in this diagnostics window
         self._answered_stamp = None  # odometry trigger: stamp of the last state answered
-        self._status = ("starting", DiagnosticStatus.WARN)
-        self._step_cost = 0.0
         self._ready = False  # subscriber start gate passed
-        if self.config.trigger is Trigger.TIMER:
-            self.create_timer(self.period, self._on_timer)
-        self.create_timer(self.config.diagnostics_period_s, self._publish_diagnostics)
-        self.get_logger().info(
-            f"{self._law.name} at {self.config.rate_hz:g} Hz ({self.config.trigger.value} "
-            f"trigger), input timeout {self.config.input_timeout_s:g} s")
+
+    def _set_diagnostics_period(self, period_s: float) -> None:
+        if self._diag_timer is not None:
+            self.destroy_timer(self._diag_timer)
+        self._diag_timer = self.create_timer(period_s, self._publish_diagnostics)
 
     # ------------------------------------------------------------------ configuration
 
-    def _make_law(self, values: dict):
+    def _make_law(self, values: dict, period: float):
         law = {k: v for k, v in values.items() if k not in _NODE_KEYS}
-        return make_controller(controller_config(law, where="usv_controller."), self.period)
+        return make_controller(controller_config(law, where="usv_controller."), period)
 
-    def _reconfigure(self, values: dict) -> None:
-        """Validate and apply run-time gain changes (the controller restarts from rest)."""
-        self._law = self._make_law(values)  # raises ParamError on a bad combination
-        self.counters["resets"] += 1
-        self.get_logger().warn("gains changed: controller state reset")
+    def _on_parameters(self, values: dict, changed: set[str]) -> None:
+        """Validate a run-time change; a configured law is rebuilt from rest on new gains."""
+        fixed = sorted(changed & _READ_AT_CONFIGURE)
+        if fixed and self.config is not None:
+            raise ParamError(f"usv_controller.{fixed[0]}: read at configure; change it while "
+                             f"unconfigured (deactivate, cleanup, set, configure)")
+        if self.config is not None and changed - _READ_AT_CONFIGURE - {"autostart"}:
+            self._law = self._make_law(values, self.period)  # raises on a bad combination
+            self.counters["resets"] += 1
+            self.get_logger().warn("gains changed: controller state reset")
+
+    def _configure(self) -> None:
+        if self._params.problems:
+            raise ParamError(next(iter(self._params.problems.values())))
+        values = self._params.values
+        config = build(ControllerNodeConfig,
+                       {k: v for k, v in values.items() if k in _NODE_KEYS},
+                       where="usv_controller.")
+        period = 1.0 / config.rate_hz
+        self._law = self._make_law(values, period)  # raises ParamError on a bad combination
+        self.config, self.period = config, period
+        self._world_frame = config.world_frame  # for the intake thread, beyond a cleanup
+        self._forget_inputs()
+        self._cmd_pub = self.create_lifecycle_publisher(Wrench, "cmd_wrench",
+                                                        COMMAND_PUBLISHER_QOS)
+        self._stamped_pub = analysis_publisher(self, WrenchStamped, "controller/command",
+                                               ANALYSIS_QOS, managed=True)
+        self._err_pub = analysis_publisher(self, Vector3Stamped, "controller/tracking_error",
+                                           ANALYSIS_QOS, managed=True)
+        self._surf_pub = analysis_publisher(self, Vector3Stamped, "controller/sliding_surface",
+                                            ANALYSIS_QOS, managed=True)
+        self._est_pub = analysis_publisher(self, Vector3Stamped,
+                                           "controller/uncertainty_estimate", ANALYSIS_QOS,
+                                           managed=True)
+        self._own_pubs = [self._cmd_pub, self._stamped_pub, self._err_pub, self._surf_pub,
+                            self._est_pub]
+        # paths: raw CDR too, taken in on their own thread (see the module docstring)
+        self._intake = _LatestWork(self._take_path, "usv_controller_path_intake")
+        self._own_subs = [
+            self.create_subscription(Odometry, "odom", self._on_odometry_cdr, ODOMETRY_QOS,
+                                     raw=True),
+            self.create_subscription(Path, "reference_path", self._intake.submit, PATH_QOS,
+                                     raw=True)]
+        self._set_diagnostics_period(config.diagnostics_period_s)
+        self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
+        self.get_logger().info(
+            f"configured: {self._law.name} at {config.rate_hz:g} Hz ({config.trigger.value} "
+            f"trigger), input timeout {config.input_timeout_s:g} s")
+
+    def _activate(self) -> None:
+        self._law.reset()  # no stale history from before a deactivation
+        self._answered_stamp = None
+        self._last_step_wall = None
+        self._active = True
+        self._active_since = self._now()
+        self.counters["activations"] += 1
+        self._status = ("active", DiagnosticStatus.OK)
+        self.get_logger().info("active: commanding thrust")
+        if self.config.trigger is Trigger.TIMER:
+            self._control_timer = self.create_timer(self.period, self._on_timer)
+            self._on_timer()  # the first command now, not one period later
+
+    def _deactivate(self) -> None:
+        self._active = False
+        if self._control_timer is not None:
+            self.destroy_timer(self._control_timer)
+            self._control_timer = None
+        self._cmd_pub.publish(wrench_from_tau(_ZERO))  # the last command: zero thrust
+        self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
+        self.get_logger().info("inactive: zero thrust sent, commanding nothing")
+
+    def _cleanup(self) -> None:
+        self._active = False
+        if self._control_timer is not None:
+            self.destroy_timer(self._control_timer)
+            self._control_timer = None
+        for sub in self._own_subs:
+            self.destroy_subscription(sub)
+        for pub in self._own_pubs:
+            self.destroy_lifecycle_publisher(pub)
+        self._own_subs, self._own_pubs = [], []
+        if self._intake is not None:
+            self._intake.stop(_INTAKE_JOIN_S)
+            self._intake = None
+        self.config, self._law = None, None
+        self._forget_inputs()
+        self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
 
     # ------------------------------------------------------------------------ inputs
 
@@ -198,7 +282,7 @@ class ControllerNode(Node):
         self._on_odometry(msg)
 
     def _on_odometry(self, msg: Odometry) -> None:
-        odometry_trigger = self.config.trigger is Trigger.ODOMETRY
+        odometry_trigger = self._active and self.config.trigger is Trigger.ODOMETRY
         try:
             eta, nu, stamp = state_from_odometry(msg, self.config.world_frame,
                                                  self.config.body_frame)
@@ -228,7 +312,7 @@ class ControllerNode(Node):
         """Intake thread: decode a raw ``nav_msgs/Path``, build and swap in its reference."""
         start = time.perf_counter()
         try:
-            stamps, poses = reference_from_path_cdr(data, self.config.world_frame)
+            stamps, poses = reference_from_path_cdr(data, self._world_frame)
             reference = SampledReference(stamps, poses)
         except (InvalidMessage, ValueError) as exc:
             self.counters["invalid_path"] += 1
@@ -249,7 +333,8 @@ class ControllerNode(Node):
 
     def destroy_node(self) -> None:
         """Stop the path intake thread, then destroy the node."""
-        self._intake.stop(_INTAKE_JOIN_S)
+        if self._intake is not None:
+            self._intake.stop(_INTAKE_JOIN_S)
         super().destroy_node()
 
     def _on_timer(self) -> None:
@@ -362,15 +447,23 @@ class ControllerNode(Node):
 
     def _publish_diagnostics(self) -> None:
         message, level = self._status
-        values = {"controller": self._law.name, "rate_hz": f"{self.config.rate_hz:g}",
-                  "trigger": self.config.trigger.value,
-                  "last_step_cost_ms": f"{1e3 * self._step_cost:.3f}",
-                  "max_step_gap_ms": self._step_gap_text(),
-                  "path_intake_ms": "n/a" if self._path_intake_s is None
-                  else f"{1e3 * self._path_intake_s:.3f}",
-                  **{k: str(v) for k, v in self.counters.items()},
-                  "superseded_paths": str(self._intake.superseded)}
-        st = self._law.state
+        values = {"lifecycle_state": self.lifecycle_state}
+        if self.configure_error is not None:
+            values["configure_error"] = self.configure_error
+        config, law = self.config, self._law
+        if config is not None:
+            values.update({"controller": law.name, "rate_hz": f"{config.rate_hz:g}",
+                           "trigger": config.trigger.value})
+        values.update({"last_step_cost_ms": f"{1e3 * self._step_cost:.3f}",
+                       "max_step_gap_ms": self._step_gap_text(),
+                       "path_intake_ms": "n/a" if self._path_intake_s is None
+                       else f"{1e3 * self._path_intake_s:.3f}",
+                       "active_since_s": "n/a" if self._active_since is None
+                       else f"{self._active_since:.6f}",
+                       **{k: str(v) for k, v in self.counters.items()}})
+        if self._intake is not None:
+            values["superseded_paths"] = str(self._intake.superseded)
+        st = law.state if law is not None else None
         if st is not None:
             values["tracking_error_ned"] = np.array2string(st.error, precision=4)
             values["saturated_axes"] = str(int(np.count_nonzero(st.saturated)))

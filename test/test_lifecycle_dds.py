@@ -1,0 +1,233 @@
+"""Arming as ROS 2 does it: the controller as a managed (lifecycle) node, over DDS.
+
+Real processes, each test on its own domain (55-58, 81), localhost discovery. The probe
+feeds valid odometry and a path the whole time, so "no command" means the lifecycle held it
+back, not missing inputs. Silence is judged against the controller's own diagnostics
+reports (each a window of its timers having run), never against a fixed sleep.
+"""
+
+from __future__ import annotations
+
+import re
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rostest import REPO, SCENARIO, diagnostics_values, node_command, probe, processes, ros_env
+
+from usv_control.apps.lifecycle import LifecycleClient, LifecycleError
+
+CONTROLLER = "usv_control.nodes.controller"
+RATE_HZ = 100.0
+#: The controller at 100 Hz from the paper scenario, left unconfigured (no autostart).
+MANAGED = ("-p", "autostart:=false", "-p", f"rate_hz:={RATE_HZ}", "-p",
+           "diagnostics_period_s:=0.05", "-p", "diagnostics_decimation:=1")
+
+
+def _tau(w) -> np.ndarray:
+    return np.array([w.force.x, w.force.y, w.torque.z])
+
+
+def _stamp(msg) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+class _Feed:
+    """Probe side of a controller: odometry at 100 Hz and a path, recorded outputs."""
+
+    def __init__(self, p, ctl) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+        from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
+        from lifecycle_msgs.msg import TransitionEvent
+        from nav_msgs.msg import Odometry
+        from nav_msgs.msg import Path as PathMsg
+
+        from usv_control.control.trajectories import Circle, sample_poses
+        from usv_msgs_py.odometry import odometry_from_state
+        from usv_msgs_py.path import path_from_reference
+        from usv_msgs_py.qos import (
+            ANALYSIS_QOS,
+            COMMAND_QOS,
+            DIAGNOSTICS_QOS,
+            ODOMETRY_QOS,
+            PATH_QOS,
+            publisher_profile,
+        )
+
+        self.p, self.ctl = p, ctl
+        self.cmds = p.record(Wrench, "cmd_wrench", publisher_profile(COMMAND_QOS))
+        self.stamped = p.record(WrenchStamped, "controller/command", ANALYSIS_QOS)
+        self.estimates = p.record(Vector3Stamped, "controller/uncertainty_estimate",
+                                  ANALYSIS_QOS)
+        self.diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.events = p.record(TransitionEvent, "/usv_controller/transition_event", 10)
+        self.odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_QOS)
+        self.path_pub = p.node.create_publisher(PathMsg, "reference_path", PATH_QOS)
+        now = self.now()
+        s, poses = sample_poses(Circle(), 0.0, 120.0, 0.05)
+        self.path_pub.publish(path_from_reference(s + now - 1.0, poses, "odom"))
+        start = np.array([0.1, 0.1, 0.0])
+        self.odom_pub_timer = p.node.create_timer(1.0 / RATE_HZ, lambda: self.odom_pub.publish(
+            odometry_from_state(start, np.zeros(3), self.now())))
+        self.client = LifecycleClient(30.0, node=p.node,
+                                      spin_once=lambda t: p.executor.spin_once(timeout_sec=t))
+
+    def matched(self) -> bool:
+        """Every output of the controller this probe records has met its publisher."""
+        wanted = {"/cmd_wrench", "/controller/command", "/controller/uncertainty_estimate"}
+        return all(sub.get_publisher_count() > 0 for sub in self.p.node.subscriptions
+                   if sub.topic_name in wanted)
+
+    def now(self) -> float:
+        return self.p.node.get_clock().now().nanoseconds * 1e-9
+
+    def values(self) -> dict[str, str]:
+        return diagnostics_values(self.diags, "usv_controller")
+
+    def reports(self, state: str, count: int) -> None:
+        """Wait for ``count`` further diagnostics reports in lifecycle ``state``."""
+        def seen() -> int:
+            return sum(1 for a in self.diags for st in a.status if "usv_controller" in st.name
+                       and any(kv.key == "lifecycle_state" and kv.value == state
+                               for kv in st.values))
+        target = seen() + count
+        self.p.spin_until(lambda: seen() >= target, 30, f"{count} reports in {state}",
+                          [self.ctl])
+
+    def set(self, transition: str) -> str:
+        return self.client.change_state("/usv_controller", transition)
+
+
+def test_no_thrust_until_activated_and_none_after_deactivation(tmp_path: Path) -> None:
+    env = ros_env(55, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        ctl = start("controller", node_command(CONTROLLER, *MANAGED))
+        feed = _Feed(p, ctl)
+        feed.reports("unconfigured", 3)
+        assert feed.client.get_state("/usv_controller") == "unconfigured"
+        assert feed.odom_pub.get_subscription_count() == 0  # nothing built before configure
+
+        assert feed.set("configure") == "inactive"
+        p.spin_until(lambda: "reference path" in ctl.text(), 30, "the path taken in", [ctl])
+        p.spin_until(lambda: feed.odom_pub.get_subscription_count() == 1 and feed.matched(),
+                     30, "the controller's topics", [ctl])
+        feed.reports("inactive", 5)  # >= 0.25 s of 100 Hz control time with valid inputs
+        assert feed.cmds == [] and feed.stamped == []  # configured, not armed: no command
+
+        assert feed.set("activate") == "active"
+        p.spin_until(lambda: any(np.any(_tau(w) != 0) for w in feed.cmds), 30,
+                     "a non-zero command", [ctl])
+        p.spin_until(lambda: feed.values().get("active_since_s", "n/a") != "n/a"
+                     and len(feed.estimates) > 0, 30, "the activation time", [ctl])
+        active_since = float(feed.values()["active_since_s"])
+        first = _stamp(feed.stamped[0])
+        assert 0.0 <= first - active_since <= 1.0 / RATE_HZ  # within one control period
+        assert np.all(np.array([feed.estimates[0].vector.x, feed.estimates[0].vector.y,
+                                feed.estimates[0].vector.z]) == 0.0)  # fresh RBF weights
+        p.spin_until(lambda: len(feed.estimates) > 20, 30, "the estimator adapting", [ctl])
+        assert abs(feed.estimates[-1].vector.x) > 0.0
+
+        assert feed.set("deactivate") == "inactive"
+        p.spin_until(lambda: np.all(_tau(feed.cmds[-1]) == 0), 30, "the zero command", [ctl])
+        stopped_at = len(feed.cmds)
+        feed.reports("inactive", 5)
+        assert len(feed.cmds) == stopped_at  # silence after the one zero command
+        assert np.any(_tau(feed.cmds[-2]) != 0)  # exactly one zero, the last
+        n_est = len(feed.estimates)
+
+        assert feed.set("activate") == "active"  # re-armed: memory starts afresh
+        p.spin_until(lambda: len(feed.estimates) > n_est, 30, "estimates again", [ctl])
+        again = feed.estimates[n_est]
+        assert (again.vector.x, again.vector.y, again.vector.z) == (0.0, 0.0, 0.0)
+        p.spin_until(lambda: feed.values().get("activations") == "2", 30,
+                     "the second activation reported", [ctl])
+        goals = [e.goal_state.label for e in feed.events]
+        assert [g for g in goals if g in ("inactive", "active")] == \
+            ["inactive", "active", "inactive", "active"]
+        n = len(feed.cmds)
+        assert ctl.stop(signal.SIGINT) == 0  # shutdown from active: zero thrust first
+        p.spin_until(lambda: len(feed.cmds) > n and np.all(_tau(feed.cmds[-1]) == 0), 30,
+                     "the zero command at shutdown")
+        feed.client.close()
+    assert "Traceback" not in ctl.text()
+
+
+def test_configure_fails_on_a_bad_parameter_and_the_node_stays_unconfigured(
+        tmp_path: Path) -> None:
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    env = ros_env(56, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        ctl = start("controller", node_command(CONTROLLER, *MANAGED, "-p", "rate_hz:=-5.0"))
+        cli = subprocess.run([sys.executable, "-m", "usv_control.apps.cli", "lifecycle", "set",
+                              "/usv_controller", "configure"], cwd=REPO, env=env,
+                             capture_output=True, text=True, timeout=120)
+        assert cli.returncode == 1, cli.stdout + cli.stderr
+        assert "configure failed" in cli.stderr and "unconfigured" in cli.stderr
+        line = [x for x in ctl.text().splitlines() if "configure failed" in x]
+        assert len(line) == 1 and re.search(r"rate_hz: value -5\.0 is out of range", line[0])
+        client = LifecycleClient(30.0, node=p.node,
+                                 spin_once=lambda t: p.executor.spin_once(timeout_sec=t))
+        assert client.get_state("/usv_controller") == "unconfigured"
+        with pytest.raises(LifecycleError, match="not possible in state unconfigured"):
+            client.change_state("/usv_controller", "activate")
+
+        setter = p.node.create_client(SetParameters, "/usv_controller/set_parameters")
+        p.spin_until(setter.service_is_ready, 30, "set_parameters", [ctl])
+
+        def set_rate(value: float):
+            fut = setter.call_async(SetParameters.Request(parameters=[Parameter(
+                name="rate_hz", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                     double_value=value))]))
+            p.spin_until(fut.done, 30, "set_parameters", [ctl])
+            return fut.result().results[0]
+
+        assert set_rate(50.0).successful  # unconfigured: the node settings may change
+        assert client.change_state("/usv_controller", "configure") == "inactive"
+        refused = set_rate(20.0)  # configured: read at configure, refused with the reason
+        assert not refused.successful and "cleanup" in refused.reason
+        assert "configured: rbf_ftfosmc at 50 Hz" in ctl.text()
+        client.close()
+        assert ctl.stop(signal.SIGTERM) == 0
+    assert "Traceback" not in ctl.text()
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize(("state", "domain"), [("unconfigured", 57), ("inactive", 58)])
+def test_signal_in_each_state_exits_zero(tmp_path: Path, state: str, domain: int,
+                                         signame: str) -> None:
+    """The active state is covered by the node signal test (autostart) and the first test."""
+    env = ros_env(domain, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        ctl = start("controller", node_command(CONTROLLER, *MANAGED))
+        feed = _Feed(p, ctl)
+        if state == "inactive":
+            assert feed.set("configure") == "inactive"
+        feed.reports(state, 3)
+        feed.client.close()
+        code = ctl.stop(getattr(signal, signame))
+        assert feed.cmds == []  # never armed: not even a zero command
+    assert code == 0, ctl.text()
+    assert "Traceback" not in ctl.text()
+
+
+def test_bringup_no_activate_leaves_the_controller_inactive(tmp_path: Path) -> None:
+    from usv_control.bags.reader import read_bag
+
+    env = ros_env(81, tmp_path)
+    bag = tmp_path / "bag"
+    proc = subprocess.run(
+        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), "--domain",
+         "81", "--no-activate", "--duration", "1.0", "--record", str(bag),
+         "--log-dir", str(tmp_path / "logs")],
+        cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert "/usv_controller: configure -> inactive" in proc.stdout
+    assert "usv lifecycle set" in proc.stdout and "ros2 lifecycle set" in proc.stdout
+    data = read_bag(bag)
+    assert len(data["/odom"]) > 0  # the vessel ran, the controller was configured
+    assert data.get("/cmd_wrench", []) == []  # ... and never commanded
