@@ -13,7 +13,10 @@ a factor of two from one minute to the next).
   ``usv_controller`` (odometry trigger) and its ``cmd_wrench`` back: latency median and p99,
   against the echo pair's at the same rate.
 
-Targets (issue 3): lockstep >= 80 % of the echo floor; controller latency median <= 2 ms.
+Each is measured with both executors the nodes can use (``$USV_EXECUTOR``: ``events``, the
+default, and ``single_threaded``), the echo pair always with the same executor as the nodes.
+Targets (issue 13): lockstep >= 0.9 x the echo floor; controller latency median <= 1.5 x the
+echo pair's.
 Discovery is restricted to localhost and every part runs on its own ROS domain (95-99).
 Run: ``make bench-dds`` or ``.venv/bin/python bench/bench_dds.py [--quick]``.
 """
@@ -37,11 +40,16 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = ROOT / "config" / "scenarios" / "paper.yaml"
 
 
+#: Executor of every node process of the current measurement (``$USV_EXECUTOR``).
+_EXECUTOR = {"name": "events"}
+
+
 def _env(domain: int, log_dir: Path) -> dict[str, str]:
     env = dict(os.environ)
     env.pop("ROS_STATIC_PEERS", None)
     env.update({"ROS_DOMAIN_ID": str(domain), "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-                "ROS_LOG_DIR": str(log_dir), "PYTHONUNBUFFERED": "1"})
+                "ROS_LOG_DIR": str(log_dir), "PYTHONUNBUFFERED": "1",
+                "USV_EXECUTOR": _EXECUTOR["name"]})
     return env
 
 
@@ -180,26 +188,36 @@ def main() -> None:
     os.environ.pop("ROS_STATIC_PEERS", None)
     n_echo, t_lock, n_lat = (1000, 1.0, 200) if args.quick else (5000, 10.0, 2000)
     repeats = 1 if args.quick else 3
+    report: dict = {"executors": {}}
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        floors, locks = [], []
-        for _ in range(repeats):  # interleaved, so both see the same machine load
-            floors.append(echo_throughput(n_echo, tmp))
-            locks.append(lockstep_steps_per_s(t_lock, tmp))
-        floor, lockstep = float(np.median(floors)), float(np.median(locks))
-        echo_lat = latency_100hz([sys.executable, str(ROOT / "bench" / "dds_echo.py"),
-                                  "echo"], 97, n_lat, tmp)
-        ctl_lat = latency_100hz(_node("usv_control.nodes.controller", "-p", "rate_hz:=100.0",
-                                      "-p", "trigger:=odometry"), 98, n_lat, tmp)
-    report = {
-        "echo_floor": {"round_trips_per_s": floor, "runs": floors,
-                       "latency_100hz": echo_lat},
-        "lockstep": {"controller": "rbf_ftfosmc", "simulated_s": t_lock,
-                     "steps_per_s": lockstep, "runs": locks,
-                     "ratio_to_echo_floor": round(lockstep / floor, 3), "target_ratio": 0.8},
-        "controller_latency_100hz": {**ctl_lat, "target_median_us": 2000.0,
-                                     "echo_median_us": echo_lat["median_us"]},
-    }
+        for name in ("events", "single_threaded"):  # the nodes' default first
+            _EXECUTOR["name"] = name
+            floors, locks = [], []
+            for _ in range(repeats):  # interleaved, so both see the same machine load
+                floors.append(echo_throughput(n_echo, tmp))
+                locks.append(lockstep_steps_per_s(t_lock, tmp))
+            floor, lockstep = float(np.median(floors)), float(np.median(locks))
+            echo_lat = latency_100hz([sys.executable, str(ROOT / "bench" / "dds_echo.py"),
+                                      "echo"], 97, n_lat, tmp)
+            ctl_lat = latency_100hz(_node("usv_control.nodes.controller", "-p",
+                                          "rate_hz:=100.0", "-p", "trigger:=odometry"), 98,
+                                    n_lat, tmp)
+            report["executors"][name] = {
+                "echo_floor": {"round_trips_per_s": floor, "runs": floors,
+                               "latency_100hz": echo_lat},
+                "lockstep": {"controller": "rbf_ftfosmc", "simulated_s": t_lock,
+                             "steps_per_s": lockstep, "runs": locks,
+                             "ratio_to_echo_floor": round(lockstep / floor, 3),
+                             "target_ratio": 0.9},
+                "controller_latency_100hz": {
+                    **ctl_lat, "echo_median_us": echo_lat["median_us"],
+                    "ratio_to_echo": round(ctl_lat["median_us"] / echo_lat["median_us"], 2),
+                    "target_ratio": 1.5},
+            }
+    events, single = (report["executors"][k]["lockstep"]["steps_per_s"]
+                      for k in ("events", "single_threaded"))
+    report["lockstep_events_over_single_threaded"] = round(events / single, 2)
     print(json.dumps(report, indent=2))
 
 

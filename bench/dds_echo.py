@@ -16,10 +16,10 @@ import time
 import rclpy
 from geometry_msgs.msg import Wrench
 from nav_msgs.msg import Odometry
-from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 sys.path.insert(0, str(__import__("pathlib").Path(__file__).resolve().parents[1]))
+from usv_control.nodes.common import make_executor  # noqa: E402
 from usv_msgs_py.qos import COMMAND_QOS, ODOMETRY_QOS  # noqa: E402
 
 
@@ -63,12 +63,12 @@ def main() -> int:
     rclpy.init()
     role = sys.argv[1]
     node = Echo() if role == "echo" else Ping(int(sys.argv[2]))
-    ex = SingleThreadedExecutor()  # as the nodes use
+    ex = make_executor()  # as the nodes use ($USV_EXECUTOR)
     ex.add_node(node)
     try:
         if role == "echo":
-            ex.spin()
-            return 0
+            while True:  # as run_node spins (EventsExecutor.spin() never returns to Python)
+                ex.spin_once(timeout_sec=0.1)
         deadline = time.monotonic() + 30.0
         while node.count_subscribers("odom") < 1 or node.count_publishers("cmd_wrench") < 1:
             ex.spin_once(timeout_sec=0.05)

@@ -216,18 +216,45 @@ def test_signal_in_each_state_exits_zero(tmp_path: Path, state: str, domain: int
 
 
 def test_bringup_no_activate_leaves_the_controller_inactive(tmp_path: Path) -> None:
+    """Bringup configures but does not arm: the vessel runs, no command is ever sent."""
+    import time
+
+    from geometry_msgs.msg import Wrench
+    from nav_msgs.msg import Odometry
+
     from usv_control.bags.reader import read_bag
+    from usv_msgs_py.qos import COMMAND_QOS, ODOMETRY_QOS
 
     env = ros_env(81, tmp_path)
-    bag = tmp_path / "bag"
-    proc = subprocess.run(
-        [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), "--domain",
-         "81", "--no-activate", "--duration", "1.0", "--record", str(bag),
-         "--log-dir", str(tmp_path / "logs")],
-        cwd=REPO, env=env, capture_output=True, text=True, timeout=300)
-    assert proc.returncode == 0, proc.stdout + proc.stderr
-    assert "/usv_controller: configure -> inactive" in proc.stdout
-    assert "usv lifecycle set" in proc.stdout and "ros2 lifecycle set" in proc.stdout
+    bag, out = tmp_path / "bag", tmp_path / "bringup.txt"
+    with out.open("w") as sink:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO),
+             "--domain", "81", "--no-activate", "--record", str(bag),
+             "--log-dir", str(tmp_path / "logs")],
+            cwd=REPO, env=env, stdout=sink, stderr=subprocess.STDOUT)
+    try:
+        with probe(env) as p:
+            odom = p.record(Odometry, "odom", ODOMETRY_QOS)
+            cmds = p.record(Wrench, "cmd_wrench", COMMAND_QOS)
+            deadline = time.monotonic() + 120
+            while "is configured and inactive" not in out.read_text():
+                assert proc.poll() is None and time.monotonic() < deadline, out.read_text()
+                p.spin_for(0.1)
+            n = len(odom)
+            p.spin_until(lambda: len(odom) >= n + 300, 60, "300 states after configure")
+            assert cmds == []  # configured, never armed: not one command
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=120) == 0, out.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    text = out.read_text()
+    assert "/usv_controller: configure -> inactive" in text
+    assert "usv lifecycle set /usv_controller activate" in text
+    assert "ros2 lifecycle set /usv_controller activate" in text
     data = read_bag(bag)
-    assert len(data["/odom"]) > 0  # the vessel ran, the controller was configured
+    # the vessel ran (discovery decides when the recorder's reader matched: not how many)
+    assert len(data["/odom"]) > 0
     assert data.get("/cmd_wrench", []) == []  # ... and never commanded

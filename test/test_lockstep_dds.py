@@ -71,7 +71,8 @@ def test_lockstep_bag_holds_the_stack_topics(lockstep_bag) -> None:
     steps = round(DURATION * 1000) + 1
     odom = len(data["/odom"])
     assert steps <= odom <= steps + 50  # t0 may be re-published while the controller starts
-    assert len(data["/cmd_wrench"]) == len(data["/controller/command"]) == steps
+    assert len(data["/controller/command"]) == steps  # one command per state
+    assert len(data["/cmd_wrench"]) == steps + 1  # and the zero the controller's shutdown sends
     assert len(data["/reference_path"]) == 1
     assert "/clock" not in data  # lockstep runs on stamps; nobody listens to /clock
     for topic in ("/ground_truth/lumped_uncertainty", "/controller/uncertainty_estimate"):

@@ -334,9 +334,11 @@ def test_controller_resumes_after_simulator_restart_in_a_namespace(tmp_path: Pat
     sim_args = [*ns, "-p", "mode:=realtime", "-p", "odom_rate_hz:=50.0"]
     with processes(env, tmp_path) as start, probe(env) as p:
         traj = start("trajectory", node_command(TRAJECTORY, *ns))
+        # in a namespace the file's top-level sections do not apply (rcl matches them to
+        # /usv_controller): every setting the test relies on is given here
         ctl = start("controller", node_command(
             CONTROLLER, *ns, "-p", "rate_hz:=50.0", "-p", "input_timeout_s:=0.3",
-            "-p", "diagnostics_period_s:=0.1"))
+            "-p", "diagnostics_period_s:=0.1", "-p", "autostart:=true"))
         sim = start("simulator1", node_command(SIMULATOR, *sim_args))
         cmds = p.record(Wrench, "/usv1/cmd_wrench", COMMAND_QOS)
         diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)

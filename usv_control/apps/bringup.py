@@ -24,7 +24,7 @@ from pathlib import Path
 
 __all__ = ["DEFAULT_DOMAIN", "MANAGED_NODES", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES",
            "STACK_TOPICS", "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory",
-           "lockstep_overrides", "ros_environment", "run_bringup"]
+           "lockstep_overrides", "namespaced_params_file", "ros_environment", "run_bringup"]
 
 #: Python module of each node (the console scripts call their ``main``).
 NODE_MODULES = {
@@ -329,6 +329,27 @@ def _qualified(node: str, namespace: str | None) -> str:
     return f"/{ns}/{node}" if ns else f"/{node}"
 
 
+def namespaced_params_file(scenario: Path, namespace: str | None, out_dir: Path) -> Path:
+    """``scenario`` itself, or a copy whose sections apply to nodes in ``namespace``.
+
+    rcl applies a parameter-file section ``usv_controller:`` only to the node
+    ``/usv_controller``; for ``/usv1/usv_controller`` the sections must be nested under
+    ``usv1:``. Bringup writes that copy into ``out_dir`` rather than asking for two files.
+    """
+    parts = [p for p in (namespace or "").split("/") if p]
+    if not parts:
+        return scenario
+    import yaml
+
+    doc = yaml.safe_load(scenario.read_text())
+    for part in reversed(parts):
+        doc = {part: doc}
+    out_dir.mkdir(parents=True, exist_ok=True)
+    out = out_dir / f"params_{'_'.join(parts)}.yaml"
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return out
+
+
 def _lifecycle_command(nodes: Sequence[str], activate: bool) -> list[str]:
     """The ``usv lifecycle`` process that configures (and activates) ``nodes`` in turn."""
     transitions = ["configure", "activate"] if activate else ["configure"]
@@ -393,6 +414,7 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
                              "--no-simulator")
         del overrides["usv_simulator"]
     managed = [_qualified(n, namespace) for n in MANAGED_NODES]
+    node_params = namespaced_params_file(scenario, namespace, log_dir)
     say = echo or (lambda _line: None)
     say(f"usv bringup: ROS_DOMAIN_ID={domain}, discovery "
         f"{'localhost only' if localhost else 'subnet'}, logs in {log_dir}")
@@ -402,7 +424,7 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
                 "output": str(record)},
                 namespace=namespace))
         for node, params in overrides.items():
-            group.start(NodeSpec(node, scenario, params, namespace))
+            group.start(NodeSpec(node, node_params, params, namespace))
         driver = _LifecycleDriver(managed, activate, env, log_dir, say)
         while True:
             if signals:

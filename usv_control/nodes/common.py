@@ -7,6 +7,7 @@ loader validates with, so a value refused offline is refused by the node too, at
 
 from __future__ import annotations
 
+import os
 import re
 import signal
 import sys
@@ -33,7 +34,8 @@ from rclpy.signals import SignalHandlerOptions
 from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError, ParamSpec
 
-__all__ = ["ParameterSet", "analysis_publisher", "listened", "run_node"]
+__all__ = ["EXECUTOR_ENV", "ParameterSet", "analysis_publisher", "executor_choice", "listened",
+           "make_executor", "run_node"]
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
@@ -204,6 +206,38 @@ class _StopRequest:
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
+#: Environment variable choosing the nodes' executor: ``events`` (default) or
+#: ``single_threaded``.
+EXECUTOR_ENV = "USV_EXECUTOR"
+_EXECUTORS = ("events", "single_threaded")
+
+
+def executor_choice() -> str:
+    """The executor named by ``$USV_EXECUTOR`` (default ``events``).
+
+    Raises:
+        ParamError: An unknown name.
+    """
+    choice = os.environ.get(EXECUTOR_ENV, "events") or "events"
+    if choice not in _EXECUTORS:
+        raise ParamError(f"{EXECUTOR_ENV}={choice!r}: expected one of {', '.join(_EXECUTORS)}")
+    return choice
+
+
+def make_executor() -> rclpy.executors.Executor:
+    """The nodes' executor: rclpy's ``EventsExecutor`` unless ``$USV_EXECUTOR`` says otherwise.
+
+    Both run one callback at a time in the spinning thread. The events executor waits on
+    middleware events in C++ instead of rebuilding a wait set in Python at every wake-up:
+    1.5x the lockstep rate of the single-threaded one here (``docs/performance.md``).
+    """
+    if executor_choice() == "events":
+        from rclpy.experimental import EventsExecutor
+
+        return EventsExecutor()
+    return rclpy.executors.SingleThreadedExecutor()
+
+
 def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> int:
     """Standard node ``main``: init, spin, clean shutdown; one-line errors, exit codes.
 
@@ -221,6 +255,10 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> 
     """
     args = list(sys.argv if argv is None else argv)
     problem = _params_file_problem(args)
+    try:
+        executor_choice()
+    except ParamError as exc:
+        problem = problem or str(exc)
     if problem:  # before rcl, which would add its own less helpful error lines
         print(f"error: {problem}", file=sys.stderr)
         return 2
@@ -245,7 +283,7 @@ def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
         node = factory()
         if isinstance(node, ManagedNode):
             node.start()  # autostart: configure and activate, else stay unconfigured
-        executor = rclpy.executors.SingleThreadedExecutor()  # callbacks run one at a time
+        executor = make_executor()  # callbacks run one at a time
         executor.add_node(node)
         while stop.signum is None:
             executor.spin_once(timeout_sec=0.1)  # the signal is seen within 0.1 s

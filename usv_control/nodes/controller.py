@@ -247,7 +247,7 @@ class ControllerNode(ManagedNode):
             self._control_timer = None
         self._cmd_pub.publish(wrench_from_tau(_ZERO))  # the last command: zero thrust
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
-        self.get_logger().info("inactive: zero thrust sent, commanding nothing")
+        self.get_logger().info("stopped commanding: zero thrust sent")
 
     def _cleanup(self) -> None:
         self._active = False
