@@ -635,6 +635,14 @@ def test_sigkill_keeps_flushed_messages(ros_env: dict, ros_node, tmp_path: Path)
     info = _usv("bag", "info", str(bag))
     assert info.returncode == 0, info.stderr
     assert "NOT closed" in info.stdout and f"usv bag recover {bag}" in info.stdout
+    # the other commands read the unfinished bag up to its last complete chunk ...
+    export = _usv("bag", "export", str(bag), "--out", str(tmp_path / "csv"))
+    assert export.returncode == 0, export.stderr
+    assert f"{len(kept):>8}  " in export.stdout
+    # ... or say in one line why they cannot use it (here: odometry only, no commands)
+    analyze = _usv("bag", "analyze", str(bag), "--out", str(tmp_path / "analysis"))
+    assert analyze.returncode == 2 and "Traceback" not in analyze.stderr, analyze.stderr
+    assert len(analyze.stderr.strip().splitlines()) == 1
     out = tmp_path / "fixed"
     rec = _usv("bag", "recover", str(bag), "--out", str(out))
     assert rec.returncode == 0, rec.stderr
