@@ -67,8 +67,9 @@ def main() -> int:
     ex.add_node(node)
     try:
         if role == "echo":
-            while True:  # as run_node spins (EventsExecutor.spin() never returns to Python)
+            while rclpy.ok():  # as run_node spins (EventsExecutor.spin() never returns)
                 ex.spin_once(timeout_sec=0.1)
+            return 0
         deadline = time.monotonic() + 30.0
         while node.count_subscribers("odom") < 1 or node.count_publishers("cmd_wrench") < 1:
             ex.spin_once(timeout_sec=0.05)
