@@ -7,7 +7,7 @@ OUT    ?= runs/demo
 # Discovery never leaves this machine (tests, demo and benchmarks set it too).
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: venv demo experiment test lint bench bench-dds bench-replay clean
+.PHONY: venv demo experiment test lint bench bench-batch bench-dds bench-replay clean
 
 $(BIN)/usv: requirements/lock.txt setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -32,6 +32,9 @@ test: venv
 
 bench: venv
 	$(BIN)/python bench/bench_core.py
+
+bench-batch: venv
+	$(BIN)/python bench/bench_batch.py
 
 bench-dds: venv
 	$(BIN)/python bench/bench_dds.py

@@ -16,9 +16,15 @@ Model (docs/paper.md#inertia-coriolis-and-damping, the paper's eq. 8 with its Ta
 
 ``M = M_RB + M_A`` is constant, ``C = C_RB + C_A`` is skew-symmetric and ``D`` is the full
 nonlinear damping of Skjetne, Smogeli & Fossen (2004). The hot path (:meth:`CyberShip2.rk4_step`)
-uses scalar ``math`` arithmetic on precomputed floats; the matrix methods
+uses scalar arithmetic on precomputed floats; the matrix methods
 (:meth:`CyberShip2.coriolis`, :meth:`CyberShip2.damping`) are the same formulas in matrix form.
 The coefficients come from :mod:`usv_sim.parameters`.
+
+Batch axis: :meth:`CyberShip2.rk4_step`, :meth:`CyberShip2.state_derivative` and
+:meth:`CyberShip2.lumped_uncertainty` also take ``(N, 3)`` arrays (``N`` vessels, one row
+each). The right-hand side and the RK4 combination are written once, in arithmetic that works
+on Python floats (one vessel) and on numpy arrays (a batch, one column per component) alike, so
+both give the same numbers bit for bit.
 """
 
 from __future__ import annotations
@@ -116,17 +122,10 @@ class CyberShip2:
         M_inv = np.array([[i11, 0.0, 0.0], [0.0, i22, i23], [0.0, i32, i33]])
         M_inv.setflags(write=False)
         self._M_inv = M_inv
-        self._rhs = _make_rhs(
-            float(m11),
-            float(m22),
-            float(0.5 * (m23 + m32)),
-            float(i11),
-            float(i22),
-            float(i23),
-            float(i32),
-            float(i33),
-            p,
-        )
+        coefficients = (float(m11), float(m22), float(0.5 * (m23 + m32)), float(i11),
+                        float(i22), float(i23), float(i32), float(i33), p)
+        self._rhs = _make_rhs(*coefficients, math.cos, math.sin)  # floats: one vessel
+        self._rhs_batch = _make_rhs(*coefficients, np.cos, np.sin)  # (N,) columns: a batch
 
     @property
     def M(self) -> np.ndarray:
@@ -143,30 +142,31 @@ class CyberShip2:
         """Coriolis-centripetal matrix ``C(nu) = C_RB(nu) + C_A(nu)`` (skew-symmetric).
 
         Args:
-            nu: Body velocity ``[u m/s, v m/s, r rad/s]``.
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]``, ``(3,)`` or ``(N, 3)``.
 
         Returns:
             (3, 3) array ``[[0, 0, c13], [0, 0, c23], [-c13, -c23, 0]]`` with
             ``c13 = -m22 v - (m23 + m32)/2 r`` and ``c23 = m11 u``; ``C(nu) nu`` is in
-            ``[N, N, N·m]``.
+            ``[N, N, N·m]``. ``(N, 3, 3)`` for a batch.
         """
-        u, v, r = _vec3(nu)
+        u, v, r = _columns(nu) if _is_batch(nu) else _vec3(nu)
         M = self._M
         c13 = -M[1, 1] * v - 0.5 * (M[1, 2] + M[2, 1]) * r
         c23 = M[0, 0] * u
-        return np.array([[0.0, 0.0, c13], [0.0, 0.0, c23], [-c13, -c23, 0.0]])
+        zero = 0.0 if isinstance(c13, float) else np.zeros_like(c13)
+        return _matrix(((zero, zero, c13), (zero, zero, c23), (-c13, -c23, zero)))
 
     def damping(self, nu: ArrayLike3) -> np.ndarray:
         """Nonlinear damping matrix ``D(nu)`` (docs/paper.md#inertia-coriolis-and-damping).
 
         Args:
-            nu: Body velocity ``[u m/s, v m/s, r rad/s]``.
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]``, ``(3,)`` or ``(N, 3)``.
 
         Returns:
             (3, 3) array ``[[d11, 0, 0], [0, d22, d23], [0, d32, d33]]``; ``D(nu) nu`` is in
-            ``[N, N, N·m]``.
+            ``[N, N, N·m]``. ``(N, 3, 3)`` for a batch.
         """
-        u, v, r = _vec3(nu)
+        u, v, r = _columns(nu) if _is_batch(nu) else _vec3(nu)
         p = self.params
         au, av, ar = abs(u), abs(v), abs(r)
         d11 = -p.X_u - p.X_uu * au - p.X_uuu * u * u
@@ -174,7 +174,8 @@ class CyberShip2:
         d23 = -p.Y_r - p.Y_vr * av - p.Y_rr * ar
         d32 = -p.N_v - p.N_vv * av - p.N_rv * ar
         d33 = -p.N_r - p.N_vr * av - p.N_rr * ar
-        return np.array([[d11, 0.0, 0.0], [0.0, d22, d23], [0.0, d32, d33]])
+        zero = 0.0 if isinstance(d11, float) else np.zeros_like(d11)
+        return _matrix(((d11, zero, zero), (zero, d22, d23), (zero, d32, d33)))
 
     # ------------------------------------------------------------------ dynamics
     def state_derivative(
@@ -187,7 +188,9 @@ class CyberShip2:
         """Evaluate the model right-hand side.
 
         Args:
-            eta: World pose ``[x m, y m, psi rad]`` (NED, psi clockwise from north).
+            eta: World pose ``[x m, y m, psi rad]`` (NED, psi clockwise from north); ``(3,)``
+                or ``(N, 3)`` for a batch (then ``nu``, ``tau`` and ``delta`` are ``(N, 3)``
+                or ``(3,)``, broadcast).
             nu: Body velocity ``[u m/s, v m/s, r rad/s]`` (FRD).
             tau: Body control input ``[X N, Y N, N N·m]``.
             delta: Body-frame disturbance ``[N, N, N·m]``; ``None`` means zero.
@@ -195,8 +198,16 @@ class CyberShip2:
         Returns:
             ``(eta_dot, nu_dot)``: ``eta_dot = R(psi) nu`` in ``[m/s, m/s, rad/s]`` and
             ``nu_dot = M^-1 (tau + delta - C(nu) nu - D(nu) nu)`` in
-            ``[m/s^2, m/s^2, rad/s^2]``.
+            ``[m/s^2, m/s^2, rad/s^2]``, each of the shape of ``eta``.
         """
+        if _is_batch(eta):
+            X, Y, N = _columns(tau)
+            if delta is not None:
+                dX, dY, dN = _columns(delta)
+                X, Y, N = X + dX, Y + dY, N + dN
+            u, v, r = _columns(nu)
+            out = self._rhs_batch(eta[:, 2], u, v, r, X, Y, N)
+            return _stack(out[:3], eta), _stack(out[3:], eta)
         psi = _vec3(eta)[2]
         u, v, r = _vec3(nu)
         X, Y, N = _vec3(tau)
@@ -218,13 +229,21 @@ class CyberShip2:
         estimator (e.g. the RBF network) is compared with.
 
         Args:
-            eta: World pose ``[x m, y m, psi rad]``.
-            nu: Body velocity ``[u m/s, v m/s, r rad/s]``.
-            delta: Body-frame disturbance ``[N, N, N·m]``; ``None`` means zero.
+            eta: World pose ``[x m, y m, psi rad]``, ``(3,)`` or ``(N, 3)``.
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]``, same shape.
+            delta: Body-frame disturbance ``[N, N, N·m]`` (``(3,)`` or ``(N, 3)``); ``None``
+                means zero.
 
         Returns:
-            World-frame ``f_u`` (3,) in ``[m/s^2, m/s^2, rad/s^2]``.
+            World-frame ``f_u`` in ``[m/s^2, m/s^2, rad/s^2]``, of the shape of ``eta``.
         """
+        if _is_batch(eta):
+            psi = eta[:, 2]
+            u, v, r = _columns(nu)
+            X, Y, N = (0.0, 0.0, 0.0) if delta is None else _columns(delta)
+            _, _, _, ud, vd, rd = self._rhs_batch(psi, u, v, r, X, Y, N)
+            c, s = np.cos(psi), np.sin(psi)
+            return _stack((c * ud - s * vd, s * ud + c * vd, rd), eta)
         psi = _vec3(eta)[2]
         u, v, r = _vec3(nu)
         X, Y, N = (0.0, 0.0, 0.0) if delta is None else _vec3(delta)
@@ -260,68 +279,109 @@ class CyberShip2:
         ``t + dt``. ``psi`` is integrated continuously (not wrapped).
 
         Args:
-            eta: World pose ``[x m, y m, psi rad]`` at ``t`` (NED, psi clockwise from north).
-            nu: Body velocity ``[u m/s, v m/s, r rad/s]`` at ``t`` (FRD).
-            tau: Body control input ``[X N, Y N, N N·m]``, held over the step.
+            eta: World pose ``[x m, y m, psi rad]`` at ``t`` (NED, psi clockwise from north):
+                ``(3,)``, or ``(N, 3)`` for ``N`` vessels integrated together.
+            nu: Body velocity ``[u m/s, v m/s, r rad/s]`` at ``t`` (FRD), shape of ``eta``.
+            tau: Body control input ``[X N, Y N, N N·m]``, held over the step (``(3,)`` or,
+                for a batch, ``(N, 3)``).
             dt: Step length [s].
             t: Time at the start of the step [s]; only used to sample ``disturbance``.
-            disturbance: Callable ``t -> [dX N, dY N, dN N·m]`` (body frame), or ``None``.
-                If it has a ``components(t)`` method returning three floats, that is used
-                instead (faster).
+            disturbance: Callable ``t -> [dX N, dY N, dN N·m]`` (body frame, shared by a
+                batch), or ``None``. If it has a ``components(t)`` method returning three
+                floats, that is used instead (faster).
 
         Returns:
-            ``(eta, nu)`` at ``t + dt`` as new (3,) arrays.
+            ``(eta, nu)`` at ``t + dt`` as new arrays of the shape of ``eta``.
         """
-        x, y, psi = _vec3(eta)
-        u, v, r = _vec3(nu)
-        X, Y, N = _vec3(tau)
-        f = self._rhs
+        batch = _is_batch(eta)
+        if batch:
+            x, y, psi = _columns(eta)
+            u, v, r = _columns(nu)
+            X, Y, N = _columns(tau)
+            f = self._rhs_batch
+        else:
+            x, y, psi = _vec3(eta)
+            u, v, r = _vec3(nu)
+            X, Y, N = _vec3(tau)
+            f = self._rhs
         h = float(dt)
-        h2 = 0.5 * h
         sample = _disturbance_sampler(disturbance)
         if sample is None:
-            X0 = X1 = X2 = X
-            Y0 = Y1 = Y2 = Y
-            N0 = N1 = N2 = N
+            out = _rk4(f, h, x, y, psi, u, v, r, X, Y, N, X, Y, N, X, Y, N)
         else:
             t = float(t)
             a, b, c = sample(t)
-            X0, Y0, N0 = X + a, Y + b, N + c
-            a, b, c = sample(t + h2)
-            X1, Y1, N1 = X + a, Y + b, N + c
-            a, b, c = sample(t + h)
-            X2, Y2, N2 = X + a, Y + b, N + c
-
-        k1x, k1y, k1p, k1u, k1v, k1r = f(psi, u, v, r, X0, Y0, N0)
-        k2x, k2y, k2p, k2u, k2v, k2r = f(
-            psi + h2 * k1p, u + h2 * k1u, v + h2 * k1v, r + h2 * k1r, X1, Y1, N1
-        )
-        k3x, k3y, k3p, k3u, k3v, k3r = f(
-            psi + h2 * k2p, u + h2 * k2u, v + h2 * k2v, r + h2 * k2r, X1, Y1, N1
-        )
-        k4x, k4y, k4p, k4u, k4v, k4r = f(
-            psi + h * k3p, u + h * k3u, v + h * k3v, r + h * k3r, X2, Y2, N2
-        )
-        h6 = h / 6.0
-        return (
-            np.array(
-                [
-                    x + h6 * (k1x + 2.0 * (k2x + k3x) + k4x),
-                    y + h6 * (k1y + 2.0 * (k2y + k3y) + k4y),
-                    psi + h6 * (k1p + 2.0 * (k2p + k3p) + k4p),
-                ]
-            ),
-            np.array(
-                [
-                    u + h6 * (k1u + 2.0 * (k2u + k3u) + k4u),
-                    v + h6 * (k1v + 2.0 * (k2v + k3v) + k4v),
-                    r + h6 * (k1r + 2.0 * (k2r + k3r) + k4r),
-                ]
-            ),
-        )
+            d, e, g = sample(t + 0.5 * h)
+            i, j, k = sample(t + h)
+            out = _rk4(f, h, x, y, psi, u, v, r, X + a, Y + b, N + c, X + d, Y + e, N + g,
+                       X + i, Y + j, N + k)
+        if batch:
+            return _stack(out[:3], eta), _stack(out[3:], eta)
+        return np.array(out[:3]), np.array(out[3:])
 
     def __repr__(self) -> str:
         return f"CyberShip2(params={self.params.name!r})"
+
+
+def _is_batch(eta: ArrayLike3) -> bool:
+    """True for an ``(N, 3)`` array of ``N`` vessels."""
+    return type(eta) is np.ndarray and eta.ndim == 2
+
+
+def _columns(a: ArrayLike3) -> tuple:
+    """The three components of ``(N, 3)`` (or ``(3,)``) array ``a`` as column views."""
+    a = np.asarray(a, dtype=float)
+    return a[..., 0], a[..., 1], a[..., 2]
+
+
+def _stack(cols: Sequence, like: np.ndarray) -> np.ndarray:
+    """``(N, 3)`` array from three columns (broadcast to the batch of ``like``)."""
+    out = np.empty(like.shape)
+    out[:, 0] = cols[0]
+    out[:, 1] = cols[1]
+    out[:, 2] = cols[2]
+    return out
+
+
+def _matrix(rows: tuple) -> np.ndarray:
+    """(3, 3) matrix of floats, or (N, 3, 3) from (N,) columns.
+
+    The stack is C-contiguous, so that numpy's matmul hands each matrix to BLAS exactly as it
+    does a single one (a strided stack takes numpy's own loop, which rounds differently).
+    """
+    out = np.array(rows, dtype=float)
+    return out if out.ndim == 2 else np.ascontiguousarray(np.moveaxis(out, -1, 0))
+
+
+def _rk4(f: Callable[..., tuple], h: float, x, y, psi, u, v, r, X0, Y0, N0, X1, Y1, N1,
+         X2, Y2, N2) -> tuple:
+    """One classic RK4 step of ``f`` with the forces held per stage group.
+
+    ``(X0, Y0, N0)`` act at ``t``, ``(X1, Y1, N1)`` at ``t + h/2`` (stages 2 and 3) and
+    ``(X2, Y2, N2)`` at ``t + h``. Every argument is a float (one vessel) or an ``(N,)``
+    column (a batch): the same arithmetic either way. Returns ``(x, y, psi, u, v, r)`` at
+    ``t + h``.
+    """
+    h2 = 0.5 * h
+    k1x, k1y, k1p, k1u, k1v, k1r = f(psi, u, v, r, X0, Y0, N0)
+    k2x, k2y, k2p, k2u, k2v, k2r = f(
+        psi + h2 * k1p, u + h2 * k1u, v + h2 * k1v, r + h2 * k1r, X1, Y1, N1
+    )
+    k3x, k3y, k3p, k3u, k3v, k3r = f(
+        psi + h2 * k2p, u + h2 * k2u, v + h2 * k2v, r + h2 * k2r, X1, Y1, N1
+    )
+    k4x, k4y, k4p, k4u, k4v, k4r = f(
+        psi + h * k3p, u + h * k3u, v + h * k3v, r + h * k3r, X2, Y2, N2
+    )
+    h6 = h / 6.0
+    return (
+        x + h6 * (k1x + 2.0 * (k2x + k3x) + k4x),
+        y + h6 * (k1y + 2.0 * (k2y + k3y) + k4y),
+        psi + h6 * (k1p + 2.0 * (k2p + k3p) + k4p),
+        u + h6 * (k1u + 2.0 * (k2u + k3u) + k4u),
+        v + h6 * (k1v + 2.0 * (k2v + k3v) + k4v),
+        r + h6 * (k1r + 2.0 * (k2r + k3r) + k4r),
+    )
 
 
 def _make_rhs(
@@ -334,11 +394,15 @@ def _make_rhs(
     i32: float,
     i33: float,
     p: CyberShip2Params,
+    cos: Callable,
+    sin: Callable,
 ) -> Callable[..., tuple[float, float, float, float, float, float]]:
-    """Build the scalar right-hand side ``(psi, u, v, r, X, Y, N) -> (eta_dot, nu_dot)``.
+    """Build the right-hand side ``(psi, u, v, r, X, Y, N) -> (eta_dot, nu_dot)``.
 
     The coefficients live in closure cells (fast to read). ``X, Y, N`` are the total
     body-frame generalized forces ``tau + delta`` [N, N, N·m]; ``m23s = (m23 + m32)/2``.
+    The arguments are floats (with ``cos, sin = math.cos, math.sin``) or ``(N,)`` arrays
+    (with ``np.cos, np.sin``): one formula for one vessel and for a batch.
 
     ``C(nu) nu = [c13 r, c23 r, -c13 u - c23 v]`` and
     ``D(nu) nu = [d11 u, d22 v + d23 r, d32 v + d33 r]`` with the entries of
@@ -350,16 +414,15 @@ def _make_rhs(
     Yr, Yvr, Yrr = vals["Y_r"], vals["Y_vr"], vals["Y_rr"]
     Nv, Nvv, Nrv = vals["N_v"], vals["N_vv"], vals["N_rv"]
     Nr, Nvr, Nrr = vals["N_r"], vals["N_vr"], vals["N_rr"]
-    cos, sin = math.cos, math.sin
 
     def rhs(
         psi: float, u: float, v: float, r: float, X: float, Y: float, N: float
     ) -> tuple[float, float, float, float, float, float]:
         c = cos(psi)
         s = sin(psi)
-        au = u if u >= 0.0 else -u
-        av = v if v >= 0.0 else -v
-        ar = r if r >= 0.0 else -r
+        au = abs(u)
+        av = abs(v)
+        ar = abs(r)
         c13 = -m22 * v - m23s * r
         c23 = m11 * u
         d11 = -Xu - Xuu * au - Xuuu * u * u

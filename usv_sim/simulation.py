@@ -2,6 +2,8 @@
 
 The offline runner and the ``usv_simulator`` node both advance this object, so a DDS run and
 an offline run of one scenario integrate the plant identically. Frames: world NED, body FRD.
+Given ``(N, 3)`` initial states it simulates ``N`` vessels at once (one row each, the same
+plant, disturbance and step; see docs/batch.md).
 """
 
 from __future__ import annotations
@@ -14,7 +16,19 @@ from usv_sim.cybership2 import CyberShip2
 from usv_sim.disturbance import PaperDisturbance
 from usv_sim.parameters import CyberShip2Params
 
-__all__ = ["VesselSimulation"]
+__all__ = ["MAX_SPEED", "VesselSimulation", "healthy_rows"]
+
+#: A body velocity component at or above this [m/s or rad/s] counts as diverged.
+MAX_SPEED = 50.0
+
+
+def healthy_rows(nu: np.ndarray) -> np.ndarray:
+    """Per vessel: finite and slower than :data:`MAX_SPEED` (``nu`` is (3,) or (N, 3)).
+
+    Returns a bool array of shape ``nu.shape[:-1]`` (0-d for one vessel).
+    """
+    # |x| < MAX_SPEED is False for NaN and inf, so it also checks finiteness
+    return (np.abs(nu) < MAX_SPEED).all(axis=-1)
 
 
 class VesselSimulation:
@@ -24,8 +38,10 @@ class VesselSimulation:
         params: Vessel parameters.
         step_s: RK4 step [s].
         disturbance_scale: Multiplier of eq. 48 (0 disables it).
-        eta0: Initial pose [x m, y m, psi rad] (NED).
-        nu0: Initial body velocity [u m/s, v m/s, r rad/s] (FRD).
+        eta0: Initial pose [x m, y m, psi rad] (NED), ``(3,)``, or ``(N, 3)`` for ``N``
+            vessels (then ``eta``, ``nu`` and the command are ``(N, 3)``).
+        nu0: Initial body velocity [u m/s, v m/s, r rad/s] (FRD), the shape of ``eta0``
+            (or ``(3,)``, the same for every vessel).
     """
 
     def __init__(self, params: CyberShip2Params | None = None, step_s: float = 1e-3,
@@ -37,7 +53,9 @@ class VesselSimulation:
         self.disturbance = PaperDisturbance(scale=disturbance_scale)
         self.step_s = step_s
         self._eta0 = np.array(eta0, dtype=float)
-        self._nu0 = np.array(nu0, dtype=float)
+        if self._eta0.shape[-1:] != (3,) or self._eta0.ndim > 2:
+            raise ValueError(f"eta0 must have shape (3,) or (N, 3), got {self._eta0.shape}")
+        self._nu0 = np.broadcast_to(np.asarray(nu0, dtype=float), self._eta0.shape).copy()
         self.reset()
 
     def reset(self) -> None:
@@ -46,13 +64,18 @@ class VesselSimulation:
         self._steps = 0
         self.eta = self._eta0.copy()
         self.nu = self._nu0.copy()
-        self.tau = np.zeros(3)
+        self.tau = np.zeros(self._eta0.shape)
+
+    @property
+    def batch(self) -> int | None:
+        """Number of vessels of a batch simulation, ``None`` for one vessel."""
+        return None if self._eta0.ndim == 1 else int(self._eta0.shape[0])
 
     def set_command(self, tau: np.ndarray) -> None:
         """Hold ``tau`` [N, N, N m] (body) from now on; non-finite commands are refused."""
         tau = np.asarray(tau, dtype=float)
-        if tau.shape != (3,) or not np.isfinite(tau).all():
-            raise ValueError(f"command must be 3 finite numbers, got {tau!r}")
+        if tau.shape != self._eta0.shape or not np.isfinite(tau).all():
+            raise ValueError(f"command must be {self._eta0.shape} finite numbers, got {tau!r}")
         self.tau = tau.copy()
 
     def advance(self, duration_s: float) -> None:
@@ -78,5 +101,11 @@ class VesselSimulation:
 
     @property
     def healthy(self) -> bool:
-        """False once the state is non-finite or implausibly fast (diverged)."""
-        return bool(np.isfinite(self.nu).all() and np.abs(self.nu).max() < 50.0)
+        """False once the state is non-finite or implausibly fast (diverged).
+
+        A batch is healthy only if every vessel is (see :func:`healthy_rows`).
+        """
+        if self.nu.ndim == 1:  # one vessel: the same test on three floats
+            u, v, r = self.nu.tolist()
+            return abs(u) < MAX_SPEED and abs(v) < MAX_SPEED and abs(r) < MAX_SPEED
+        return bool(healthy_rows(self.nu).all())

@@ -85,47 +85,83 @@ class RbfEstimator:
         fractional_order: Order of the eq. 44 operator (``d - 2``), used only by
             ``WeightLaw.FRACTIONAL_EQ44``.
         memory: Memory kind of that fractional operator.
+        batch: ``None`` for one vessel (weights ``(3, nodes)``, inputs ``(3,)``) or ``N``
+            vessels (weights ``(N, 3, nodes)``, inputs ``(N, 3)``); rows never mix.
+        batch_axis: For a batch: the eq. 44 operator keeps one history per vessel (bit for
+            bit as single runs; default when ``batch`` is given) or one for all (faster).
     """
 
     def __init__(self, config: RbfConfig, dt: float, fractional_order: float = -0.7,
-                 memory: MemoryKind = MemoryKind.BOUNDED) -> None:
+                 memory: MemoryKind = MemoryKind.BOUNDED, batch: int | None = None,
+                 batch_axis: bool | None = None) -> None:
         if not dt > 0.0:
             raise ValueError(f"dt must be > 0, got {dt}")
+        if batch is not None and (isinstance(batch, bool) or int(batch) != batch or batch < 1):
+            raise ValueError(f"batch must be None or an integer >= 1, got {batch!r}")
         self.config = config
         self.dt = dt
+        self.batch = None if batch is None else int(batch)
+        self._batch_axis = self.batch is not None if batch_axis is None else bool(batch_axis)
         self.centers = np.linspace(config.center_min, config.center_max, config.nodes)
         self._inv_width = 1.0 / ((2.0 if config.two_b_squared else 1.0) * config.width**2)
+        self._neg_inv_width = -self._inv_width
+        self._weight_max_sq = config.weight_max * config.weight_max
         self.fractional_order = fractional_order
         self._memory = memory
         self.reset()
 
     def reset(self) -> None:
         """Zero the weights (``W(0) = 0``) and forget the operator history."""
-        self.weights = np.zeros((3, self.config.nodes))
+        lead = () if self.batch is None else (self.batch,)
+        self.weights = np.zeros((*lead, 3, self.config.nodes))
         self._integral = None
         if self.config.law is WeightLaw.FRACTIONAL_EQ44:
             self._integral = make_operator(self.fractional_order, self.dt, self._memory,
-                                           Initialisation.RL)
+                                           Initialisation.RL,
+                                           batch_axis=self._batch_axis)
 
     def basis(self, e: np.ndarray, e_dot: np.ndarray) -> np.ndarray:
-        """Hidden-layer outputs ``h``, shape (3, nodes), for inputs ``[e_i, e_dot_i]``."""
-        d2 = (e[:, None] - self.centers) ** 2 + (e_dot[:, None] - self.centers) ** 2
-        return np.exp(-d2 * self._inv_width)
+        """Hidden-layer outputs ``h``, shape ``(3, nodes)`` (or ``(N, 3, nodes)``)."""
+        d2 = (e[..., None] - self.centers) ** 2
+        d2 += (e_dot[..., None] - self.centers) ** 2
+        d2 *= self._neg_inv_width
+        return np.exp(d2, out=d2)
 
     def estimate(self, e: np.ndarray, e_dot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``(f_hat, h)`` for the current weights; ``f_hat`` shape (3,)."""
+        """Return ``(f_hat, h)`` for the current weights; ``f_hat`` shape (3,) or (N, 3)."""
         h = self.basis(e, e_dot)
-        return (self.weights * h).sum(axis=1), h
+        return _add_reduce(self.weights * h, -1), h
 
-    def adapt(self, h: np.ndarray, signal: np.ndarray) -> None:
-        """Advance the weights one period with adaptation signal ``signal`` (shape (3,))."""
+    def adapt(self, h: np.ndarray, signal: np.ndarray,
+              frozen: np.ndarray | None = None) -> None:
+        """Advance the weights one period with adaptation signal ``signal`` ((3,) or (N, 3)).
+
+        ``frozen`` (bool, the shape of ``signal``; anti-windup): those axes keep their weights
+        (integer law) or integrate nothing this period (eq. 44 law).
+        """
         cfg = self.config
-        drive = signal[:, None] * h
+        if frozen is not None and self._integral is not None:
+            signal = np.where(frozen, 0.0, signal)
         if self._integral is None:
-            w = self.weights + self.dt * cfg.gain * (drive - cfg.leakage * self.weights)
+            # W + dt Gamma (a h - sigma_w W), in place on temporaries
+            w = cfg.leakage * self.weights
+            np.subtract(signal[..., None] * h, w, out=w)
+            w *= self.dt * cfg.gain
+            w += self.weights
+            if frozen is not None:
+                w = np.where(frozen[..., None], self.weights, w)
         else:
-            w = cfg.gain * self._integral.update(drive)
-        norms = np.sqrt((w * w).sum(axis=1))
-        if norms.max() > cfg.weight_max:  # projection onto the ball ||W_i|| <= W_max
-            w = w * np.minimum(1.0, cfg.weight_max / np.maximum(norms, 1e-300))[:, None]
+            w = cfg.gain * self._integral.update(signal[..., None] * h)
+        sq = _add_reduce(w * w, -1)
+        # projection onto the ball ||W_i|| <= W_max. sqrt(sq) > W_max exactly when
+        # sq > fl(W_max^2) (sqrt is monotone and correctly rounded), a row inside the ball is
+        # multiplied by exactly 1, and fmax ignores NaN: a diverged vessel's NaN row neither
+        # triggers nor blocks the others' projection.
+        if _fmax_reduce(sq, axis=None) > self._weight_max_sq:
+            norms = np.sqrt(sq)
+            w = w * np.minimum(1.0, cfg.weight_max / np.maximum(norms, 1e-300))[..., None]
         self.weights = w
+
+
+_add_reduce = np.add.reduce
+_fmax_reduce = np.fmax.reduce

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_control.control.elementwise import elementwise, fast_power
+from usv_control.control.elementwise import power as c_power
+
 __all__ = ["PatchedPower", "sat", "sig", "switching_exponent"]
 
 
@@ -53,9 +56,9 @@ class PatchedPower:
             raise ValueError(f"eps must lie in (0, 1), got {self.eps}")
         if self.outside <= 0.0 or self.inside <= 0.0:
             raise ValueError("exponents must be positive")
-        # cached patch coefficients for the scalar fast path (frozen dataclass)
-        object.__setattr__(self, "_kappa", self.kappa)
-        object.__setattr__(self, "_g", self.g)
+        # cached coefficients of the kernel (frozen dataclass)
+        object.__setattr__(self, "_coef", (self.outside, self.inside, self.eps, self.kappa,
+                                           self.g, 2.0 * self.g))
 
     @property
     def kappa(self) -> float:
@@ -67,19 +70,64 @@ class PatchedPower:
         """Quadratic patch coefficient ``(xi - 1) eps^(xi - 2)``."""
         return (self.inside - 1.0) * self.eps ** (self.inside - 2.0)
 
-    def scalar(self, e: float) -> tuple[float, float]:
-        """Return ``lambda(e)`` and ``d lambda / d e`` for one float (the fast path)."""
-        a = abs(e)
-        if a <= self.eps:
-            return self._kappa * e + self._g * e * a, self._kappa + 2.0 * self._g * a
-        xi = self.outside if a >= 1.0 else self.inside
-        power = a**xi
-        return (power if e > 0.0 else -power), xi * power / a
+    def kernel(self, e, a, array_power=c_power):
+        """``(lambda(e), d lambda / d e)`` for ``e`` and ``a = |e|``, floats or arrays alike.
 
-    def value_and_slope(self, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return ``lambda(e)`` and ``d lambda / d e`` (bounded everywhere), element-wise."""
-        e = np.asarray(e, dtype=float)
-        pairs = [self.scalar(x) for x in e.ravel().tolist()]
-        value = np.array([p[0] for p in pairs]).reshape(e.shape)
-        slope = np.array([p[1] for p in pairs]).reshape(e.shape)
+        The one implementation of eq. 18-19: :meth:`scalar` and :meth:`value_and_slope` (and
+        the controllers' surface functions) evaluate it. The two pieces are written once
+        (:func:`_patch`, :func:`_power`) and so are the conditions choosing them; a float
+        evaluates only its piece, an array the patch everywhere and the power where it
+        applies (see :mod:`usv_control.control.elementwise`). ``array_power`` computes
+        ``|e|^xi`` for arrays (default: the C library's pow, bit for bit as for floats).
+        """
+        outside, inside, eps, kappa, g, g2 = self._coef
+        patch = a <= eps
+        big = a >= 1.0
+        if patch.__class__ is bool:  # a float
+            if patch:
+                return _patch(e, a, kappa, g, g2)
+            xi = outside if big else inside
+            return _power(e, a, xi, a**xi)
+        xi = np.where(big, outside, inside)
+        value, slope = _patch(e, a, kappa, g, g2)
+        outside = ~patch
+        if outside.any():  # the power only where it is used (C pow is ~0.1 us each)
+            p_value, p_slope = _power(e[outside], a[outside], xi[outside],
+                                      array_power(a[outside], xi[outside]))
+            value[outside] = p_value
+            slope[outside] = p_slope
         return value, slope
+
+    def scalar(self, e: float) -> tuple[float, float]:
+        """Return ``lambda(e)`` and ``d lambda / d e`` for one float."""
+        return self.kernel(e, abs(e))
+
+    def _pair(self, e):
+        return self.kernel(e, abs(e))
+
+    def _pair_fast(self, e):
+        return self.kernel(e, abs(e), fast_power)
+
+    def value_and_slope(self, e: np.ndarray, exact: bool = True
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Return ``lambda(e)`` and ``d lambda / d e`` (bounded everywhere), element-wise.
+
+        ``exact=False`` uses numpy's power on large arrays (see
+        :func:`usv_control.control.elementwise.fast_power`).
+        """
+        return elementwise(self._pair if exact else self._pair_fast,
+                           np.asarray(e, dtype=float))
+
+
+def _patch(e, a, kappa: float, g: float, g2: float) -> tuple:
+    """Inside ``|e| <= eps``: ``kappa e + g e |e|`` and its slope ``kappa + 2 g |e|``."""
+    return kappa * e + g * e * a, kappa + g2 * a
+
+
+def _power(e, a, xi, power) -> tuple:
+    """Outside the patch: ``sig^xi(e)`` and its slope ``xi |e|^xi / |e|`` (``power = |e|^xi``).
+
+    ``a + (a == 0)`` is ``a`` here (``e != 0``); for an array it keeps the discarded entries
+    at ``e = 0`` from dividing by zero.
+    """
+    return ((e > 0.0) * 1.0 - (e < 0.0)) * power, xi * power / (a + (a == 0.0))

@@ -114,17 +114,28 @@ def controller_config(values: Mapping[str, Any] | None = None, where: str = "",
     return ControllerConfig(kind=kind, nominal_model=nominal, **sections)
 
 
-def make_controller(config: ControllerConfig, dt: float) -> TrackingController:
-    """Instantiate the configured controller for control period ``dt`` [s]."""
+def make_controller(config: ControllerConfig, dt: float, batch: int | None = None,
+                    exact: bool = True) -> TrackingController:
+    """Instantiate the configured controller for control period ``dt`` [s].
+
+    Args:
+        config: Law, gains and options.
+        dt: Control period [s].
+        batch: ``None`` for one vessel (``(3,)`` vectors, as the node uses it) or the number
+            ``N`` of vessels the controller steps at once (``(N, 3)`` vectors).
+        exact: For a batch: bit for bit the numbers of single runs (default), or faster
+            with last-bit differences (see :class:`TrackingController`).
+    """
     model = parameter_set(config.nominal_model)
     common = config.common
     if config.kind == "rbf_ftfosmc":
         common = dataclasses.replace(common, compensation=Compensation.RBF)
     if config.kind in ("rbf_ftfosmc", "ftfosmc"):
-        return Ftfosmc(dt, config.ftfosmc, config.ftfosmc_options, common, model, config.rbf)
+        return Ftfosmc(dt, config.ftfosmc, config.ftfosmc_options, common, model, config.rbf,
+                       batch, exact)
     if config.kind == "afntsmc":
-        return Afntsmc(dt, config.afntsmc, common, model, config.rbf)
+        return Afntsmc(dt, config.afntsmc, common, model, config.rbf, batch, exact)
     if config.kind == "nftsmc":
-        return Nftsmc(dt, config.nftsmc, common, model, config.rbf)
+        return Nftsmc(dt, config.nftsmc, common, model, config.rbf, batch, exact)
     raise ParamError(f"controller: unknown law {config.kind!r}; valid: "
                      + ", ".join(CONTROLLER_NAMES))

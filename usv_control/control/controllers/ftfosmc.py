@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from usv_control.control.controllers.base import CommonOptions, Compensation, TrackingController
+from usv_control.control.elementwise import clip_unit, elementwise, elementwise1
 from usv_control.control.fractional import Initialisation, MemoryKind, make_operator
 from usv_control.control.rbf import RbfConfig
 from usv_control.control.smc import PatchedPower
@@ -98,72 +99,95 @@ class Ftfosmc(TrackingController):
         common: Compensation and saturation.
         model: Nominal vessel parameters.
         rbf: RBF settings.
+        batch: ``None`` (one vessel) or the number of vessels stepped together.
+        exact: For a batch, bit for bit as single runs (default) or faster (see
+            :class:`~usv_control.control.controllers.base.TrackingController`).
     """
 
     name = "ftfosmc"
 
     def __init__(self, dt: float, gains: FtfosmcGains | None = None,
                  options: FtfosmcOptions | None = None, common: CommonOptions | None = None,
-                 model: CyberShip2Params | None = None, rbf: RbfConfig | None = None) -> None:
+                 model: CyberShip2Params | None = None, rbf: RbfConfig | None = None,
+                 batch: int | None = None, exact: bool = True) -> None:
         self.gains = g = gains or FtfosmcGains()
         self.fo = options or FtfosmcOptions()
         self.order = 1.0 + g.vartheta if self.fo.reading is Reading.R1 else g.vartheta
-        super().__init__(dt, common, model, rbf, rbf_order=self.order - 2.0)
+        super().__init__(dt, common, model, rbf, rbf_order=self.order - 2.0, batch=batch,
+                         exact=exact)
         if self.options.compensation is Compensation.RBF:
             self.name = "rbf_ftfosmc"
         self.orders = (self.order - 1.0, self.order - 2.0, 2.0 - self.order)
         self._lambda1 = PatchedPower(g.m1, 1.0 / g.m1, g.eps)
         self._lambda2 = PatchedPower(1.0 / g.m2, g.m2, g.eps)
+        self._surface_coef = (self._lambda1.kernel, self._lambda2.kernel, g.alpha_s, g.beta_s,
+                              self._array_power)
         if self.fo.reaching_exponents is ReachingExponents.SWITCHING:
             self._zeta3 = (g.m3, 1.0 / g.m3)
             self._zeta4 = (1.0 / g.m4, g.m4)
         else:
             self._zeta3 = (g.m3, g.m3)
             self._zeta4 = (g.m4, g.m4)
+        self._reach_coef = (g.alpha_r, g.beta_r, *self._zeta3, *self._zeta4,
+                            self.fo.boundary_layer)
+        self._adapt_sigma = self.fo.adapt_signal is AdaptSignal.SIGMA
         self._reset()
 
     def _reset(self) -> None:
         a1, a2, a3 = self.orders
         init, memory = self.fo.initialisation, self.fo.memory
-        self._op_e = make_operator(a1, self.dt, memory, init)
-        self._op_g = make_operator(a2, self.dt, memory, init)
-        self._op_rho = make_operator(a3, self.dt, memory, init)
+        batched = self._batch_axis
+        self._op_e = make_operator(a1, self.dt, memory, init, batch_axis=batched)
+        self._op_g = make_operator(a2, self.dt, memory, init, batch_axis=batched)
+        self._op_rho = make_operator(a3, self.dt, memory, init, batch_axis=batched)
 
     def surface_function(self, e: np.ndarray, e_dot: np.ndarray) -> tuple[np.ndarray,
                                                                           np.ndarray]:
-        """Return ``g(e)`` and ``g_dot = g'(e) e_dot`` per axis (docs/paper.md, C1 patch)."""
-        a_s, b_s = self.gains.alpha_s, self.gains.beta_s
-        lam1, lam2 = self._lambda1.scalar, self._lambda2.scalar
-        g, g_dot = [], []
-        for ei, edi in zip(e.tolist(), e_dot.tolist()):
-            l1, d1 = lam1(ei)
-            l2, d2 = lam2(ei)
-            g.append(a_s * l1 + b_s * l2)
-            g_dot.append((a_s * d1 + b_s * d2) * edi)
-        return np.array(g), np.array(g_dot)
+        """Return ``g(e)`` and ``g_dot = g'(e) e_dot`` per axis (docs/paper.md, C1 patch).
+
+        ``e`` and ``e_dot`` have shape ``(3,)`` or ``(N, 3)`` (a batch).
+        """
+        return elementwise(self._surface_kernel, e, e_dot)
+
+    def _surface_kernel(self, e, e_dot):
+        a = abs(e)
+        lambda1, lambda2, a_s, b_s, array_power = self._surface_coef
+        l1, d1 = lambda1(e, a, array_power)
+        l2, d2 = lambda2(e, a, array_power)
+        return a_s * l1 + b_s * l2, (a_s * d1 + b_s * d2) * e_dot
 
     def reaching_law(self, s: np.ndarray) -> np.ndarray:
-        """``rho(s) = -alpha_r sig^zeta_3(s) - beta_r sig^zeta_4(s)`` (optional boundary layer)."""
-        a_r, b_r = self.gains.alpha_r, self.gains.beta_r
-        (z3_big, z3_small), (z4_big, z4_small) = self._zeta3, self._zeta4
-        phi = self.fo.boundary_layer
-        out = []
-        for si in s.tolist():
-            a = abs(si)
-            if a >= 1.0:
-                mag = a_r * a**z3_big + b_r * a**z4_big
-            else:
-                mag = a_r * a**z3_small + b_r * a**z4_small
-            if phi > 0.0:
-                direction = max(-1.0, min(1.0, si / phi))
-            else:
-                direction = (si > 0.0) - (si < 0.0)
-            out.append(-mag * direction)
-        return np.array(out)
+        """``rho(s) = -alpha_r sig^zeta_3(s) - beta_r sig^zeta_4(s)`` (optional boundary layer).
+
+        ``s`` has shape ``(3,)`` or ``(N, 3)``.
+        """
+        return elementwise1(self._reaching_kernel, s)
+
+    def _reaching_kernel(self, s):
+        a = abs(s)
+        a_r, b_r, z3_big, z3_small, z4_big, z4_small, phi = self._reach_coef
+        big = a >= 1.0
+        if big.__class__ is bool:  # a float: the C library's pow through **
+            z3, z4 = (z3_big, z4_big) if big else (z3_small, z4_small)
+            p3, p4 = a**z3, a**z4
+        else:
+            p3 = self._array_power(a, np.where(big, z3_big, z3_small))
+            p4 = self._array_power(a, np.where(big, z4_big, z4_small))
+        mag = a_r * p3 + b_r * p4
+        direction = clip_unit(s / phi) if phi > 0.0 else (s > 0.0) * 1.0 - (s < 0.0)
+        return -mag * direction
 
     def _virtual_control(self, e, e_dot):
-        g, g_dot = self.surface_function(e, e_dot)
-        s = self._op_e.update(e) + self._op_g.update(g)
-        q = self._op_rho.update(self.reaching_law(s))
-        signal = e_dot + g if self.fo.adapt_signal is AdaptSignal.SIGMA else s
+        g, g_dot = elementwise(self._surface_kernel, e, e_dot)
+        if self._aw_frozen is not None:  # anti-windup: the integrals take nothing new
+            frozen = self._aw_frozen
+            s = (self._op_e.update(np.where(frozen, 0.0, e) if self.orders[0] < 0.0 else e)
+                 + self._op_g.update(np.where(frozen, 0.0, g) if self.orders[1] < 0.0 else g))
+        elif self._aw_correction is not None and self.orders[1] < 0.0:
+            # back-calculation on the integrand g (R1: s = I^0.7 (e_dot + g - k_b delta_a))
+            s = self._op_e.update(e) + self._op_g.update(self._back_calculated(g))
+        else:
+            s = self._op_e.update(e) + self._op_g.update(g)
+        q = self._op_rho.update(elementwise1(self._reaching_kernel, s))
+        signal = e_dot + g if self._adapt_sigma else s
         return q - g_dot, s, signal

@@ -94,8 +94,8 @@ class _TerminalSmc(TrackingController):
     def __init__(self, dt: float, surface: tuple[float, float, float, float],
                  reaching: tuple[float, float, float, float], eps: float,
                  common: CommonOptions | None, model: CyberShip2Params | None,
-                 rbf: RbfConfig | None) -> None:
-        super().__init__(dt, common, model, rbf)
+                 rbf: RbfConfig | None, batch: int | None, exact: bool) -> None:
+        super().__init__(dt, common, model, rbf, batch=batch, exact=exact)
         self._alpha_s, self._p, self._beta_s, q = surface
         self._alpha_r, self._n1, self._beta_r, self._n2 = reaching
         self._phi = PatchedPower(q, q, eps)
@@ -106,7 +106,7 @@ class _TerminalSmc(TrackingController):
 
     def _virtual_control(self, e, e_dot):
         a = np.abs(e)
-        phi, dphi = self._phi.value_and_slope(e)
+        phi, dphi = self._phi.value_and_slope(e, self.exact)
         power = a**self._p
         s = e_dot + self._alpha_s * np.sign(e) * power + self._beta_s * phi
         slope = self._alpha_s * self._p * a ** (self._p - 1.0) + self._beta_s * dphi
@@ -122,21 +122,30 @@ class Afntsmc(_TerminalSmc):
 
     def __init__(self, dt: float, gains: AfntsmcGains | None = None,
                  common: CommonOptions | None = None, model: CyberShip2Params | None = None,
-                 rbf: RbfConfig | None = None) -> None:
+                 rbf: RbfConfig | None = None, batch: int | None = None,
+                 exact: bool = True) -> None:
         self.gains = g = gains or AfntsmcGains()
         super().__init__(dt, (g.alpha_s, _ratio(g.m1, g.n1, "m1/n1"), g.beta_s,
                               _ratio(g.q1, g.p1, "q1/p1")),
                          (g.alpha_r, _ratio(g.m2, g.n2, "m2/n2"), g.beta_r,
-                          _ratio(g.q2, g.p2, "q2/p2")), g.eps, common, model, rbf)
+                          _ratio(g.q2, g.p2, "q2/p2")), g.eps, common, model, rbf, batch,
+                         exact)
 
     def _reset(self) -> None:
-        self.k_hat = np.zeros(3)
+        self.k_hat = np.zeros(self.vector_shape)
 
     def _switching(self, s: np.ndarray) -> np.ndarray:
         g = self.gains
-        term = self.k_hat * sat(s / g.boundary_layer)
-        k_dot = g.gamma_k * np.abs(s) - g.sigma_k * self.k_hat
-        self.k_hat = np.clip(self.k_hat + self.dt * k_dot, 0.0, g.k_max)
+        direction = sat(s / g.boundary_layer)
+        term = self.k_hat * direction
+        drive = np.abs(s)
+        if self._aw_correction is not None:  # back-calculation: k_hat's share of the deficit
+            drive = np.clip(drive - self._aw_correction * direction, 0.0, drive)
+        k_dot = g.gamma_k * drive - g.sigma_k * self.k_hat
+        k_new = np.clip(self.k_hat + self.dt * k_dot, 0.0, g.k_max)
+        if self._aw_frozen is not None:  # freeze: no adaptation on axes not achieved
+            k_new = np.where(self._aw_frozen, self.k_hat, k_new)
+        self.k_hat = k_new
         return term
 
 
@@ -147,10 +156,12 @@ class Nftsmc(_TerminalSmc):
 
     def __init__(self, dt: float, gains: NftsmcGains | None = None,
                  common: CommonOptions | None = None, model: CyberShip2Params | None = None,
-                 rbf: RbfConfig | None = None) -> None:
+                 rbf: RbfConfig | None = None, batch: int | None = None,
+                 exact: bool = True) -> None:
         self.gains = g = gains or NftsmcGains()
         super().__init__(dt, (g.alpha_s, g.m1, g.beta_s, g.m2),
-                         (g.alpha_r, g.n1, g.beta_r, g.n2), g.eps, common, model, rbf)
+                         (g.alpha_r, g.n1, g.beta_r, g.n2), g.eps, common, model, rbf, batch,
+                         exact)
 
     def _reset(self) -> None:
         pass

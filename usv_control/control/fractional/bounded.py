@@ -104,6 +104,9 @@ class BoundedGrunwaldLetnikov:
             (default 3.6e7 s = 10^4 hours).
         node_step: Trapezoid step in ``log u`` (smaller: more nodes, more accurate; 0.35 gives
             about 2e-10, 0.45 about 1e-7, 0.55 about 3e-6 relative weight error).
+        batch_axis: The first axis of a sample indexes independent signals (the vessels of a
+            batch): each keeps its own contiguous window, modes and tail, and its output is
+            bit for bit that of an operator fed that row alone (docs/batch.md).
 
     Raises:
         ValueError: For a non-finite order, ``dt <= 0`` or invalid tuning values.
@@ -112,8 +115,9 @@ class BoundedGrunwaldLetnikov:
     def __init__(self, order: float, dt: float,
                  initialisation: Initialisation = Initialisation.RL, *,
                  exact_window: int = 128, block: int = 128, horizon_s: float = 3.6e7,
-                 node_step: float = 0.35) -> None:
+                 node_step: float = 0.35, batch_axis: bool = False) -> None:
         self.order = check_order(order)
+        self.batch_axis = bool(batch_axis)
         self.dt = check_dt(dt)
         self.initialisation = Initialisation(initialisation)
         self.exact_window = check_count(exact_window, "exact_window")
@@ -188,36 +192,51 @@ class BoundedGrunwaldLetnikov:
                 x.fill(0.0)
 
     def _allocate(self, shape: tuple[int, ...]) -> None:
+        if self.batch_axis and len(shape) < 1:
+            raise ValueError("an operator with batch_axis needs samples of shape (N, ...)")
         self._shape = shape
         self._ndim = len(shape)
-        cols = () if self._ndim == 0 else (int(np.prod(shape)),)
+        # batch_axis: one stack entry per row of the batch, (N, rows, cols) buffers
+        lead = shape[:1] if self.batch_axis else ()
+        inner = shape[1:] if self.batch_axis else shape
+        self._lead = lead
+        self._flat = (*lead, int(np.prod(inner)))
+        self._reshape = self._ndim > 1 or self.batch_axis
+        cols = () if self._ndim == 0 else (int(np.prod(inner)),)
         n0, nb = self.exact_window, self.block
         self._int_state = [np.zeros(shape, dtype=FLOAT) for _ in range(abs(self._n))]
         fractional = self._r != 0.0
         rows = n0 + nb if fractional else 0
         nodes = self.n_nodes
-        self._buf = np.zeros((rows, *cols), dtype=FLOAT)  # newest first from row B - p
-        self._z = np.zeros((nodes, *cols), dtype=FLOAT)
-        self._tmp = np.zeros((nodes, *cols), dtype=FLOAT)
-        self._tail = np.zeros((nb if fractional else 0, *cols), dtype=FLOAT)
+        self._buf = np.zeros((*lead, rows, *cols), dtype=FLOAT)  # newest first from row B - p
+        self._z = np.zeros((*lead, nodes, *cols), dtype=FLOAT)
+        self._tmp = np.zeros((*lead, nodes, *cols), dtype=FLOAT)
+        self._tail = np.zeros((*lead, nb if fractional else 0, *cols), dtype=FLOAT)
         col = (-1,) if self._ndim == 0 else (-1, 1)
         self._m_col = self._m.reshape(col)
         self._c_col = self._c.reshape(col)
         if fractional:
             # views used by the hot path, indexed by the phase p = 1..B
+            at = (slice(None),) * len(lead)
             self._w_views = [None] + [self._w[:n0 + p] for p in range(1, nb + 1)]
-            self._x_views = [None] + [self._buf[nb - p:nb + n0] for p in range(1, nb + 1)]
+            self._x_views = [None] + [self._buf[(*at, slice(nb - p, nb + n0))]
+                                      for p in range(1, nb + 1)]
+            self._row_views = [None] + [self._buf[(*at, nb - p)] for p in range(1, nb + 1)]
+            self._tail_views = [None] + [self._tail[(*at, p - 1)] for p in range(1, nb + 1)]
+            self._window_rows = (*at, slice(n0, n0 + nb))
+            self._keep_to = (*at, slice(nb, nb + n0))
+            self._keep_from = (*at, slice(0, n0))
             self._inject = self._e[:, :nb]
             self._phase = self._e[:, 1:].T
 
     def _fold(self) -> None:
         """Move the B samples that left the exact window into the modes; refresh the tail."""
-        n0, nb = self.exact_window, self.block
         buf, z, tmp = self._buf, self._z, self._tmp
         np.multiply(z, self._m_col, out=tmp)
         z += tmp
-        z += self._inject @ buf[n0:n0 + nb]  # lags N0 .. N0+B-1 enter with exp(-u (lag - N0))
-        buf[nb:nb + n0] = buf[:n0]  # the N0 newest samples start the next window
+        # lags N0 .. N0+B-1 enter with exp(-u (lag - N0)); a batch: one product per row
+        z += np.matmul(self._inject, buf[self._window_rows])
+        buf[self._keep_to] = buf[self._keep_from]  # the N0 newest start the next window
         np.multiply(z, self._c_col, out=tmp)
         np.matmul(self._phase, tmp, out=self._tail)  # tail at phase p: sum c_l e^(-u_l p) z_l
 
@@ -234,7 +253,10 @@ class BoundedGrunwaldLetnikov:
         Raises:
             ValueError: If the shape of ``x`` differs from that of the first sample.
         """
-        xa = accept_sample(self, x)
+        if x.__class__ is np.ndarray and x.shape == self._shape and x.dtype == FLOAT:
+            xa = x  # the hot path: the shape of the first sample, float64
+        else:
+            xa = accept_sample(self, x)
         k = self._k
         self._k = k + 1
         if self._caputo.m:
@@ -268,15 +290,21 @@ class BoundedGrunwaldLetnikov:
                 p = 0
             p += 1
             self._p = p
-            if self._ndim > 1:
-                xa = xa.reshape(-1)
-            self._buf[self.block - p] = xa
-            y = self._w_views[p] @ self._x_views[p]
-            y += self._tail[p - 1]
+            if self._ndim == 0:
+                self._buf[self.block - p] = xa
+                y = self._w_views[p] @ self._x_views[p]
+                y += self._tail[p - 1]
+                return float(y)
+            if self._reshape:
+                xa = xa.reshape(self._flat)
+            self._row_views[p][...] = xa
+            y = np.matmul(self._w_views[p], self._x_views[p])
+            y += self._tail_views[p]
+            if self._reshape:
+                return np.reshape(y, self._shape)
+            return y
         if self._ndim == 0:
             return float(y)
-        if self._ndim > 1:
-            return np.reshape(y, self._shape)
         return y
 
     def _prefill(self, history: np.ndarray, chunk: int = 8192) -> None:
@@ -293,6 +321,8 @@ class BoundedGrunwaldLetnikov:
         Raises:
             ValueError: If the operator has already seen samples or the row shape is wrong.
         """
+        if self.batch_axis:
+            raise NotImplementedError("_prefill of an operator with batch_axis")
         h, count = begin_prefill(self, history)
         if count == 0:
             return

@@ -41,6 +41,9 @@ class GrunwaldLetnikov:
             Short memory is refused for ``a < 0``: the integral kernel does not decay
             (docs/paper.md#short-memory).
         initialisation: ``Initialisation.RL`` or ``Initialisation.CAPUTO``.
+        batch_axis: The first axis of a sample indexes independent signals (the vessels of a
+            batch): each keeps its own contiguous history, and its output is bit for bit that
+            of an operator fed that row alone.
 
     Raises:
         ValueError: For a non-finite order, ``dt <= 0``, ``memory < 1`` or short memory with a
@@ -50,8 +53,10 @@ class GrunwaldLetnikov:
     _INITIAL_CAPACITY = 1024
 
     def __init__(self, order: float, dt: float, memory: int | None = None,
-                 initialisation: Initialisation = Initialisation.RL) -> None:
+                 initialisation: Initialisation = Initialisation.RL,
+                 batch_axis: bool = False) -> None:
         self.order = check_order(order)
+        self.batch_axis = bool(batch_axis)
         self.dt = check_dt(dt)
         self.initialisation = Initialisation(initialisation)
         if memory is not None:
@@ -72,7 +77,7 @@ class GrunwaldLetnikov:
         self._k = 0
         self._caputo.reset()
         if self._shape is not None:
-            self._pos = self._hist.shape[0]
+            self._pos = self._capacity
 
     @property
     def steps(self) -> int:
@@ -87,39 +92,69 @@ class GrunwaldLetnikov:
         return int(self._hist.nbytes + self._w.nbytes + self._caputo.nbytes())
 
     def _allocate(self, shape: tuple[int, ...]) -> None:
+        if self.batch_axis and len(shape) < 1:
+            raise ValueError("an operator with batch_axis needs samples of shape (N, ...)")
         self._shape = shape
         self._ndim = len(shape)
         cap = 2 * self.memory if self.memory is not None else self._INITIAL_CAPACITY
         nw = self.memory if self.memory is not None else cap
-        self._set_hist(np.zeros((cap, *shape), dtype=FLOAT))
+        if self.batch_axis:  # (N, cap, cols): one contiguous history per row of the batch
+            self._flat = (shape[0], int(np.prod(shape[1:])))
+            self._set_hist(np.zeros((shape[0], cap, self._flat[1]), dtype=FLOAT))
+        else:
+            self._set_hist(np.zeros((cap, *shape), dtype=FLOAT))
         self._w = np.ascontiguousarray(gl_weights(self.order, nw) * self._scale)
         self._pos = cap
 
     def _set_hist(self, hist: np.ndarray) -> None:
         self._hist = hist
-        self._hist2 = hist.reshape(hist.shape[0], -1) if self._ndim > 1 else hist
+        if self.batch_axis:
+            self._hist2 = hist
+        else:
+            self._hist2 = hist.reshape(hist.shape[0], -1) if self._ndim > 1 else hist
+
+    @property
+    def _capacity(self) -> int:
+        return self._hist.shape[1 if self.batch_axis else 0]
 
     def _make_room(self) -> None:
         """Called when the newest slot reached index 0: grow (full) or move back (short)."""
         hist = self._hist
-        cap = hist.shape[0]
+        cap = self._capacity
+        if self.batch_axis:
+            if self.memory is None:
+                new_cap = 2 * cap
+                new = np.zeros((hist.shape[0], new_cap, hist.shape[2]), dtype=FLOAT)
+                new[:, new_cap - cap:] = hist
+                self._set_hist(new)
+                self._pos = new_cap - cap
+                self._grow_weights(cap, new_cap)
+            else:
+                keep = self.memory - 1
+                if keep:
+                    hist[:, cap - keep:] = hist[:, :keep]
+                self._pos = cap - keep
+            return
         if self.memory is None:
             new_cap = 2 * cap
             new = np.zeros((new_cap, *self._shape), dtype=FLOAT)
             new[new_cap - cap:] = hist
             self._set_hist(new)
             self._pos = new_cap - cap
-            # extend the (pre-scaled) weights with the same recursion, continuing from w_{cap-1}
-            w = np.empty(new_cap, dtype=FLOAT)
-            w[:cap] = self._w
-            j = np.arange(cap, new_cap, dtype=FLOAT)
-            w[cap:] = self._w[cap - 1] * np.cumprod(1.0 - (self.order + 1.0) / j)
-            self._w = w
+            self._grow_weights(cap, new_cap)
         else:
             keep = self.memory - 1
             if keep:
                 hist[cap - keep:] = hist[:keep]
             self._pos = cap - keep
+
+    def _grow_weights(self, cap: int, new_cap: int) -> None:
+        """Extend the (pre-scaled) weights with the same recursion, from ``w_{cap-1}``."""
+        w = np.empty(new_cap, dtype=FLOAT)
+        w[:cap] = self._w
+        j = np.arange(cap, new_cap, dtype=FLOAT)
+        w[cap:] = self._w[cap - 1] * np.cumprod(1.0 - (self.order + 1.0) / j)
+        self._w = w
 
     def update(self, x: float | np.ndarray) -> float | np.ndarray:
         """Push sample ``x_k`` and return ``D^a x`` at ``t_k = k dt``.
@@ -142,11 +177,14 @@ class GrunwaldLetnikov:
             self._make_room()
         pos = self._pos - 1
         self._pos = pos
-        self._hist[pos] = xa
         n = k + 1
         if self.memory is not None and n > self.memory:
             n = self.memory
         self._k = k + 1
+        if self.batch_axis:  # one product per row of the batch
+            self._hist[:, pos] = xa.reshape(self._flat)
+            return np.matmul(self._w[:n], self._hist[:, pos:pos + n]).reshape(self._shape)
+        self._hist[pos] = xa
         y = self._w[:n] @ self._hist2[pos:pos + n]
         if self._ndim == 0:
             return float(y)
@@ -167,6 +205,8 @@ class GrunwaldLetnikov:
         Raises:
             ValueError: If the operator has already seen samples or the row shape is wrong.
         """
+        if self.batch_axis:
+            raise NotImplementedError("_prefill of an operator with batch_axis")
         h, count = begin_prefill(self, history)
         if self._caputo.m:
             h = self._caputo.bulk(h)

@@ -11,7 +11,8 @@ __all__ = ["make_operator"]
 
 def make_operator(order: float, dt: float, memory: MemoryKind = MemoryKind.BOUNDED,
                   initialisation: Initialisation = Initialisation.RL,
-                  short_window: int = 5000) -> GrunwaldLetnikov | BoundedGrunwaldLetnikov:
+                  short_window: int = 5000,
+                  batch_axis: bool = False) -> GrunwaldLetnikov | BoundedGrunwaldLetnikov:
     """Build a streaming fractional operator ``D^order`` for sample period ``dt``.
 
     Args:
@@ -20,6 +21,9 @@ def make_operator(order: float, dt: float, memory: MemoryKind = MemoryKind.BOUND
         memory: ``MemoryKind`` (or its string value): FULL, SHORT or BOUNDED (default).
         initialisation: ``Initialisation`` (or its string value): RL or CAPUTO.
         short_window: Window length ``L`` in samples for ``MemoryKind.SHORT``.
+        batch_axis: The first axis of a sample indexes independent signals (a batch of
+            vessels), each with its own history; every row's output is bit for bit that of an
+            operator fed that row alone.
 
     Returns:
         A ``GrunwaldLetnikov`` (FULL, SHORT) or ``BoundedGrunwaldLetnikov`` (BOUNDED).
@@ -30,7 +34,7 @@ def make_operator(order: float, dt: float, memory: MemoryKind = MemoryKind.BOUND
     kind = MemoryKind(memory)
     init = Initialisation(initialisation)
     if kind is MemoryKind.FULL:
-        return GrunwaldLetnikov(order, dt, None, init)
+        return GrunwaldLetnikov(order, dt, None, init, batch_axis)
     if kind is MemoryKind.SHORT:
-        return GrunwaldLetnikov(order, dt, short_window, init)
-    return BoundedGrunwaldLetnikov(order, dt, init)
+        return GrunwaldLetnikov(order, dt, short_window, init, batch_axis)
+    return BoundedGrunwaldLetnikov(order, dt, init, batch_axis=batch_axis)
