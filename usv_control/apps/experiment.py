@@ -10,25 +10,26 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from usv_control.analysis.batch import LogRecorder, simulate_batch
 from usv_control.analysis.metrics import compute_metrics
-from usv_control.analysis.runlog import RunLog, RunLogBuffer
-from usv_control.config.nodes import SimulatorConfig, make_reference
+from usv_control.analysis.runlog import RunLog
+from usv_control.config.nodes import InputMode, SimulatorConfig, make_reference
 from usv_control.config.scenario import ABLATIONS, ReferencePipeline, Scenario
+from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.bounds import total_time_bound
-from usv_control.control.controllers import ControllerConfig, make_controller
+from usv_control.control.controllers import ControllerConfig
 from usv_control.control.trajectories import Reference, SampledReference, sample_poses
+from usv_sim.actuators import CyberShip2ActuatorParams
 from usv_sim.parameters import parameter_set
-from usv_sim.simulation import VesselSimulation
 
-__all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate", "summarise",
-           "write_outputs"]
+__all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate",
+           "simulate_run", "summarise", "write_outputs"]
 
 Progress = Callable[[str], None]
 
@@ -38,23 +39,54 @@ def _stderr(message: str) -> None:
 
 @dataclass(frozen=True)
 class RunSpec:
-    """One closed-loop run: a name, a controller and a plant configuration."""
+    """One closed-loop run: a name, a controller and a plant configuration.
+
+    With ``actuators`` the run goes through the thrust allocator and the actuator model
+    (the simulator's ``input_mode: actuators``; :mod:`usv_control.analysis.actuated`).
+    """
 
     name: str
     description: str
     controller: ControllerConfig
     simulator: SimulatorConfig
+    actuators: CyberShip2ActuatorParams | None = None
+    allocator: AllocatorConfig | None = None
+    allocator_actuators: CyberShip2ActuatorParams | None = None
+    anti_windup: str = "none"
 
 
 def plan_runs(scenario: Scenario) -> list[RunSpec]:
-    """The scenario's main controllers, then its ablations, as run specifications."""
-    runs = [RunSpec(kind, f"{kind} with the scenario gains", scenario.controller(kind),
-                    scenario.simulator) for kind in scenario.controllers]
+    """The scenario's main controllers, then its ablations, as run specifications.
+
+    With ``usv_experiment.anti_windup`` (a list of modes) each controller runs once per mode,
+    named ``kind`` for ``none`` and ``kind+mode`` otherwise. With the simulator's
+    ``input_mode: actuators`` every run goes through the allocator and the actuator model.
+    """
+    extra: dict = {}
+    if scenario.simulator_node.input_mode is InputMode.ACTUATORS:
+        weights, believed = ((scenario.allocator[1], scenario.allocator[2])
+                             if scenario.allocator is not None else (None, None))
+        extra = {"actuators": scenario.simulator_actuators, "allocator": weights,
+                 "allocator_actuators": believed}
+    runs = []
+    for kind in scenario.controllers:
+        if not scenario.anti_windup_variants:
+            config = scenario.controller(kind)
+            runs.append(RunSpec(kind, f"{kind} with the scenario gains", config,
+                                scenario.simulator, anti_windup=config.common.anti_windup.value,
+                                **extra))
+            continue
+        for mode in scenario.anti_windup_variants:
+            name = kind if mode == "none" else f"{kind}+{mode}"
+            runs.append(RunSpec(name, f"{kind} with the scenario gains, anti-windup {mode}",
+                                scenario.controller(kind, {"anti_windup": mode}),
+                                scenario.simulator, anti_windup=mode, **extra))
     for name in scenario.ablations:
         ab = ABLATIONS[name]
         sim = dataclasses.replace(scenario.simulator, **dict(ab.simulator_overrides))
         runs.append(RunSpec(name, ab.description,
-                            scenario.controller(ab.controller, ab.controller_overrides), sim))
+                            scenario.controller(ab.controller, ab.controller_overrides), sim,
+                            **extra))
     return runs
 
 
@@ -76,6 +108,9 @@ def simulate(run: RunSpec, reference: Reference, duration_s: float, control_peri
              progress: Progress | None = _stderr) -> RunLog:
     """Run one closed loop offline and return its log.
 
+    This is the batch runner (:func:`usv_control.analysis.batch.simulate_batch`) with one
+    vessel.
+
     Args:
         run: Controller and plant configuration.
         reference: Reference fed to the controller (world NED).
@@ -84,48 +119,50 @@ def simulate(run: RunSpec, reference: Reference, duration_s: float, control_peri
             The run stops early (``meta["diverged_at_s"]``) if the vessel diverges.
         progress: Called with a one-line status every 10 % (None: silent).
     """
+    return simulate_run(run, reference, duration_s, control_period_s, progress)[0]
+
+
+def simulate_run(run: RunSpec, reference: Reference, duration_s: float,
+                 control_period_s: float, progress: Progress | None = _stderr
+                 ) -> tuple[RunLog, object | None]:
+    """:func:`simulate`, also returning the actuator trace of an actuated run (else None).
+
+    An actuated run (``run.actuators``) is :func:`usv_control.analysis.actuated.
+    simulate_actuated`: allocator at the control rate with the current surge speed, its
+    achieved wrench fed back to the controller, servos and force model in the plant.
+    """
     sim = run.simulator
-    vessel = VesselSimulation(parameter_set(sim.parameter_set), sim.step_s,
-                              sim.disturbance_scale, sim.initial_pose_ned, sim.initial_velocity)
-    controller = make_controller(run.controller, control_period_s)
+    if run.actuators is not None:
+        from usv_control.analysis.actuated import simulate_actuated
+
+        log, trace, info = simulate_actuated(
+            run.controller, sim.parameter_set, sim.step_s, sim.disturbance_scale,
+            sim.initial_pose_ned, sim.initial_velocity, reference, duration_s,
+            control_period_s, run.actuators, run.allocator, run.name, progress,
+            run.allocator_actuators)
+        wall = info["wall_time_s"]
+        log.meta.update({"description": run.description, "control_period_s": control_period_s,
+                         "simulator_step_s": sim.step_s, "plant_parameter_set": sim.parameter_set,
+                         "nominal_model": run.controller.nominal_model, "wall_time_s": wall,
+                         "real_time_factor": duration_s / wall if wall > 0 else None,
+                         "diverged_at_s": info["diverged_at_s"], "input_mode": "actuators",
+                         "anti_windup": run.anti_windup})
+        return log, trace
     steps = int(round(duration_s / control_period_s))
-    log = RunLogBuffer(steps + 1)
-    wall0 = time.perf_counter()
-    next_report = 0.1
-    diverged_at = None
-    times = np.arange(steps + 1) * control_period_s
-    refs = reference.sample_many(times)  # the whole reference at once (vectorised)
-    for k in range(steps + 1):
-        t = k * control_period_s
-        x_r, x_r_dot, x_r_ddot = refs[0][k], refs[1][k], refs[2][k]
-        eta, nu = vessel.eta, vessel.nu
-        tau = controller.step(t, eta, nu, x_r, x_r_dot, x_r_ddot)
-        state = controller.state
-        delta = vessel.current_disturbance()
-        log.append(t, eta=eta, nu=nu, x_r=x_r, x_r_dot=x_r_dot,
-                   x_r_ddot=x_r_ddot, tau=tau, error=state.error, surface=state.surface,
-                   f_hat=state.f_hat, f_u=vessel.plant.lumped_uncertainty(eta, nu, delta),
-                   delta=delta)
-        if k == steps:
-            break
-        vessel.set_command(tau)
-        vessel.advance(control_period_s)
-        if not vessel.healthy:
-            diverged_at = t
-            break
-        if progress is not None and k >= next_report * steps:
-            elapsed = time.perf_counter() - wall0
-            progress(f"  [{run.name}] {100 * k / steps:3.0f} %  t = {t:6.1f} s  "
-                     f"({t / max(elapsed, 1e-9):5.1f}x real time)")
-            next_report += 0.1
-    wall = time.perf_counter() - wall0
-    meta = {"controller": controller.name, "description": run.description,
+    recorder = LogRecorder(steps + 1)
+    result = simulate_batch(run.controller, parameter_set(sim.parameter_set), sim.step_s,
+                            sim.disturbance_scale, np.asarray(sim.initial_pose_ned, float),
+                            np.asarray(sim.initial_velocity, float), reference, duration_s,
+                            control_period_s, [recorder], progress, run.name)
+    wall = result.wall_time_s
+    meta = {"controller": result.meta["controller"],
+            "description": run.description,
             "control_period_s": control_period_s, "simulator_step_s": sim.step_s,
             "plant_parameter_set": sim.parameter_set,
             "nominal_model": run.controller.nominal_model, "wall_time_s": wall,
             "real_time_factor": duration_s / wall if wall > 0 else None,
-            "diverged_at_s": diverged_at}
-    return log.to_log(run.name, meta)
+            "diverged_at_s": result.diverged_at_s}
+    return recorder.log(run.name, meta), None
 
 
 def run_experiment(scenario: Scenario, out_dir: str | Path,
@@ -140,18 +177,27 @@ def run_experiment(scenario: Scenario, out_dir: str | Path,
     reference = reference_for(scenario)
     runs = plan_runs(scenario)
     logs: list[RunLog] = []
+    traces = {}
     for i, run in enumerate(runs, 1):
         if progress is not None:
             progress(f"run {i}/{len(runs)}: {run.name} ({run.description})")
-        logs.append(simulate(run, reference, exp.duration_s, period, progress))
-    return write_outputs(scenario, logs, out_dir, progress, plots)
+        log, trace = simulate_run(run, reference, exp.duration_s, period, progress)
+        logs.append(log)
+        if trace is not None:
+            traces[run.name] = (trace, run)
+    return write_outputs(scenario, logs, out_dir, progress, plots, traces or None)
 
 
 def write_outputs(scenario: Scenario, logs: list[RunLog], out_dir: str | Path,
-                  progress: Progress | None = _stderr, plots: bool = True) -> dict:
+                  progress: Progress | None = _stderr, plots: bool = True,
+                  traces: dict | None = None) -> dict:
     """Write ``metrics.json``, the figures and ``report.md`` of a set of runs.
 
     Shared by the offline experiment and the DDS demo (logs read back from bags).
+    ``traces`` (run name -> ``(ActuatorTrace, RunSpec)``, actuated runs) adds the actuator
+    metrics per run (``actuators``, ``actuator_capability``, ``minimum_time_s``,
+    ``settling_ratio``, ``anti_windup``), one figure of
+    the actuator commands per controller and the report's actuator section.
 
     Returns:
         The content of ``metrics.json``.
@@ -162,6 +208,9 @@ def write_outputs(scenario: Scenario, logs: list[RunLog], out_dir: str | Path,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     result = summarise(scenario, logs)
+    section: list[str] = []
+    if traces:
+        section = _actuator_outputs(scenario, logs, traces, result, out, plots)
     (out / "metrics.json").write_text(json.dumps(result, indent=2, allow_nan=False) + "\n")
     main = [log for log in logs if log.name in scenario.controllers] or logs
     figures = plot_runs(main, out) if plots else []
@@ -170,10 +219,51 @@ def write_outputs(scenario: Scenario, logs: list[RunLog], out_dir: str | Path,
     write_report(out / "report.md", {log.name: result[log.name] for log in logs},
                  result["fixed_time_bound_s"], figures,
                  scenario_summary(scenario), notes=report_notes(logs))
+    if section:
+        report = out / "report.md"
+        text = report.read_text(encoding="utf-8")
+        head, sep, tail = text.partition("## Fixed-time bound")
+        report.write_text(head + "\n".join(section) + "\n" + sep + tail if sep
+                          else text + "\n" + "\n".join(section) + "\n", encoding="utf-8")
     if progress is not None:
         progress(f"wrote {out / 'metrics.json'}, {out / 'report.md'} and "
                  f"{len(figures)} figures")
     return result
+
+
+def _actuator_outputs(scenario: Scenario, logs: list[RunLog], traces: dict, result: dict,
+                      out: Path, plots: bool) -> list[str]:
+    """Add the actuator metrics to ``result``, draw the command figures; the report lines."""
+    from usv_control.analysis.actuated import (
+        actuator_metrics,
+        actuator_report,
+        capability,
+        minimum_time_for,
+        plot_actuator_commands,
+    )
+
+    first_trace, first_run = next(iter(traces.values()))
+    limits = capability(first_run.actuators)
+    by_name = {log.name: log for log in logs}
+    minimum = minimum_time_for(by_name[next(iter(traces))], first_run.simulator.parameter_set,
+                               limits)
+    variants, metrics = {}, {}
+    for name, (trace, run) in traces.items():
+        m = result[name]
+        m["actuators"] = actuator_metrics(trace, run.actuators)
+        m["minimum_time_s"] = minimum
+        ts = m.get("settling_time_s")
+        m["settling_ratio"] = ts / minimum if ts is not None and minimum > 0 else None
+        m["anti_windup"] = run.anti_windup
+        m["actuator_capability"] = limits.tolist()
+        variants[name] = (run.controller.kind, run.anti_windup)
+        metrics[name] = m
+    figures = []
+    if plots:
+        for kind in dict.fromkeys(kind for kind, _ in variants.values()):
+            group = {n: traces[n][0] for n, (k, _) in variants.items() if k == kind}
+            figures.append(plot_actuator_commands(group, out, f"actuators_{kind}.png"))
+    return actuator_report(metrics, variants, limits, minimum, figures)
 
 
 def summarise(scenario: Scenario, logs: list[RunLog]) -> dict:

@@ -1,0 +1,118 @@
+"""Benchmark of the thrust allocation; prints one JSON document on stdout.
+
+* ``allocation_us``: median, p99 and max of one ``ThrustAllocator.allocate`` call [us] in three
+  workloads: ``rate_limited_100hz`` (a smooth forward-motion request sequence at 100 Hz with
+  rate limits, the closed-loop use), ``rate_limited_saturating`` (the same with requests the
+  vessel cannot meet half of the time), ``static`` (random attainable wrenches without rate
+  limits, every convex piece tried, from a cold start).
+* ``reference_workload_us``: the same run's cost of 10 000 numpy 3x3 matrix-vector products,
+  so results of different days (the machine's speed varies up to 6x) can be compared as ratios
+  (``median_over_reference``).
+
+Target (issue 9): median <= 500 us (5 % of a 100 Hz control period), also on a slow day.
+Run: ``.venv/bin/python bench/bench_allocation.py [--quick]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from usv_control.control.allocation import ThrustAllocator  # noqa: E402
+from usv_sim.actuators import CS2_ACTUATORS, CyberShip2Actuators  # noqa: E402
+
+DT = 0.01
+
+
+def _stats(samples_s: list[float]) -> dict[str, float]:
+    us = np.asarray(samples_s) * 1e6
+    return {"median": round(float(np.median(us)), 2),
+            "p99": round(float(np.percentile(us, 99)), 2),
+            "max": round(float(us.max()), 2), "calls": int(us.size)}
+
+
+def reference_workload(repeats: int = 7) -> float:
+    """Best-of-``repeats`` wall time [us] of 10 000 numpy 3x3 matvecs."""
+    rng = np.random.default_rng(0)
+    m, v = rng.standard_normal((3, 3)), rng.standard_normal(3)
+    best = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for _ in range(10_000):
+            v = m @ v
+            v /= 1.0 + abs(v[0])
+        best = min(best, time.perf_counter() - start)
+    return best * 1e6
+
+
+def bench_sequence(n: int, scale: float) -> dict:
+    """Rate-limited allocation of a smooth request sequence at 100 Hz, ``u`` varying."""
+    allocator = ThrustAllocator()
+    clock = time.perf_counter
+    samples, met = [], 0
+    for k in range(n):
+        t = k * DT
+        tau = scale * np.array([1.0 + 0.6 * math.sin(0.2 * t), 0.3 * math.sin(0.5 * t),
+                                0.4 * math.sin(0.3 * t)])
+        u = 0.3 + 0.2 * math.sin(0.1 * t)
+        start = clock()
+        r = allocator.allocate(tau, u, DT)
+        samples.append(clock() - start)
+        met += r.feasible
+    return {**_stats(samples), "feasible_fraction": round(met / n, 3)}
+
+
+def bench_static(n: int) -> dict:
+    """Cold-start allocation of random attainable wrenches, no rate limits."""
+    model, allocator = CyberShip2Actuators(), ThrustAllocator()
+    rng = np.random.default_rng(1)
+    clock = time.perf_counter
+    samples = []
+    for _ in range(n):
+        a = rng.uniform(CS2_ACTUATORS.lower, CS2_ACTUATORS.upper)
+        a[3:] = np.clip(a[3:], -0.5, 0.5)
+        u = float(rng.uniform(-0.3, 1.0))
+        tau = model.wrench(a, u)
+        allocator.reset()
+        start = clock()
+        allocator.allocate(tau, u)
+        samples.append(clock() - start)
+    return _stats(samples)
+
+
+def main() -> None:
+    """Run the benchmarks and print JSON."""
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="fewer samples (smoke test)")
+    args = parser.parse_args()
+    n = 1000 if args.quick else 6000
+    ref = reference_workload()
+    result = {
+        "rate_limited_100hz": bench_sequence(n, 1.0),
+        "rate_limited_saturating": bench_sequence(n, 2.5),
+        "static": bench_static(n // 3),
+    }
+    for row in result.values():
+        row["median_over_reference"] = round(row["median"] / ref, 4)
+    report = {
+        "machine": {"python": platform.python_version(), "numpy": np.__version__,
+                    "processor": platform.processor() or platform.machine()},
+        "reference_workload_us": round(ref, 1),
+        "allocation_us": result,
+        "target_median_us": 500.0,
+    }
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,68 @@
+"""The lab-vessel scenario end to end, shortened: allocator, actuator model, anti-windup."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from usv_control.apps.experiment import plan_runs, run_experiment, simulate_run
+from usv_control.config.scenario import load_scenario
+
+SCENARIO = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "lab_vessel.yaml"
+
+
+def _short(tmp_path: Path, seconds: float, controllers: list[str]) -> Path:
+    doc = yaml.safe_load(SCENARIO.read_text())
+    exp = doc["usv_experiment"]["ros__parameters"]
+    exp.update(duration_s=seconds, steady_window_s=1.0, controllers=controllers,
+               anti_windup=["none", "freeze"])
+    path = tmp_path / "lab_short.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_lab_vessel_scenario_plans_every_controller_and_mode():
+    runs = plan_runs(load_scenario(SCENARIO))
+    assert len(runs) == 12
+    assert all(r.actuators is not None and r.allocator is not None for r in runs)
+    assert {r.controller.common.anti_windup.value for r in runs} == {
+        "none", "freeze", "back_calculation"}
+
+
+def test_short_lab_vessel_run_end_to_end(tmp_path):
+    sc = load_scenario(_short(tmp_path, 3.0, ["rbf_ftfosmc", "nftsmc"]))
+    out = tmp_path / "out"
+    result = run_experiment(sc, out, progress=None, plots=True)
+    names = ["rbf_ftfosmc", "rbf_ftfosmc+freeze", "nftsmc", "nftsmc+freeze"]
+    assert [k for k in result if k in names] == names
+    cap = result["rbf_ftfosmc"]["actuator_capability"]
+    assert 7.5 < cap[0] < 12.0 and 1.0 < cap[1] < 1.6 and 0.7 < cap[2] < 0.9  # docs table
+    for name in names:
+        a = result[name]["actuators"]
+        assert len(a["peak"]) == 5 and all(0.0 <= f <= 1.0 + 1e-12 for f in a["peak_fraction"])
+        assert 0.0 <= a["saturated_time_s"] <= 3.0
+        assert a["achieved_energy"] > 0.0
+        assert result[name]["minimum_time_s"] > 0.0
+    # the paper's disturbance exceeds the yaw capability: the yaw request is not met at once
+    assert result["rbf_ftfosmc"]["actuators"]["saturated_time_axes_s"][2] > 1.0
+    report = (out / "report.md").read_text()
+    assert "## Real actuators" in report and "rbf_ftfosmc+freeze" in report
+    assert (out / "actuators_rbf_ftfosmc.png").stat().st_size > 0
+    assert json.loads((out / "metrics.json").read_text())["scenario"] == "lab_short"
+
+
+def test_actuated_run_respects_limits_and_feeds_back(tmp_path):
+    sc = load_scenario(_short(tmp_path, 1.0, ["rbf_ftfosmc"]))
+    run = plan_runs(sc)[1]  # rbf_ftfosmc+freeze
+    from usv_control.apps.experiment import reference_for
+
+    log, trace = simulate_run(run, reference_for(sc), 1.0, 0.01, progress=None)
+    assert len(log) == 101 and trace.commands.shape == (101, 5)
+    lo, hi = np.asarray(run.actuators.lower), np.asarray(run.actuators.upper)
+    assert np.all(trace.commands >= lo - 1e-12) and np.all(trace.commands <= hi + 1e-12)
+    assert np.all(trace.actuators >= lo - 1e-12) and np.all(trace.actuators <= hi + 1e-12)
+    assert np.array_equal(log.tau, trace.requested)
+    assert not trace.feasible.all()

@@ -1,0 +1,341 @@
+"""Offline closed loop through the thrust allocator and the actuated CyberShip II (issue 9).
+
+The loop of :func:`simulate_actuated` is the lab-vessel stack without DDS: at each control
+step the controller maps the measurement to a body wrench, :class:`ThrustAllocator` turns it
+into actuator commands at the current surge speed (rate-limited over one control period), the
+allocator's achieved wrench goes back to the controller (:meth:`feed_achieved`, the
+anti-windup input) and :class:`usv_sim.actuated.ActuatedSimulation` runs the servos, the force
+model and the hull over the period. Frames: world NED, body FRD; commands ``(n1, n2, n3
+[rad/s], delta1, delta2 [rad])`` (docs/actuators.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from usv_control.analysis.batch import BatchStep, LogRecorder
+from usv_control.analysis.fixed_time import max_accelerations, minimum_time_s
+from usv_control.analysis.metrics import control_energy, total_variation
+from usv_control.analysis.runlog import RunLog
+from usv_control.control.allocation import AllocatorConfig, ThrustAllocator
+from usv_control.control.controllers import ControllerConfig, make_controller
+from usv_control.control.trajectories import Reference
+from usv_sim.actuated import ActuatedSimulation
+from usv_sim.actuators import CyberShip2ActuatorParams, CyberShip2Actuators
+from usv_sim.cybership2 import CyberShip2
+from usv_sim.parameters import parameter_set
+from usv_sim.simulation import VesselSimulation
+
+__all__ = ["ACTUATOR_NAMES", "ActuatorTrace", "actuator_metrics", "capability",
+           "minimum_time_for", "plot_actuator_commands", "simulate_actuated"]
+
+ACTUATOR_NAMES = ("n1", "n2", "n3", "delta1", "delta2")
+_RPM = 60.0 / (2.0 * math.pi)
+#: A wrench component counts as not achieved beyond this [N, N m] (the allocator meets
+#: feasible requests to ~1e-11 relative).
+SATURATION_TOLERANCE = 1e-6
+
+
+@dataclass
+class ActuatorTrace:
+    """Per control step: what the allocator commanded and achieved, and what acted.
+
+    Attributes:
+        t: Time [s], shape (K,).
+        requested: The controller's command [N, N, N m] (body FRD), (K, 3).
+        commands: Actuator commands (K, 5) [rad/s, rad].
+        achieved: The allocator's achieved wrench (the model applied to ``commands``), (K, 3).
+        feasible: The request was met (K,).
+        refused: The allocator refused the request (non-finite or beyond its request
+            limit) and kept its last safe command (K,).
+        actuators: Servo states at the step (K, 5).
+        applied: Wrench the actuators applied from the step on (K, 3).
+    """
+
+    t: np.ndarray
+    requested: np.ndarray
+    commands: np.ndarray
+    achieved: np.ndarray
+    feasible: np.ndarray
+    refused: np.ndarray
+    actuators: np.ndarray
+    applied: np.ndarray
+
+    def cut(self, n: int) -> ActuatorTrace:
+        """The first ``n`` steps."""
+        return ActuatorTrace(*(getattr(self, f)[:n] for f in self.__dataclass_fields__))
+
+
+def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: float,
+                      disturbance_scale: float, eta0: Sequence[float], nu0: Sequence[float],
+                      reference: Reference, duration_s: float, control_period_s: float,
+                      actuators: CyberShip2ActuatorParams,
+                      allocator: AllocatorConfig | None = None, name: str = "",
+                      progress: Callable[[str], None] | None = None,
+                      allocator_actuators: CyberShip2ActuatorParams | None = None
+                      ) -> tuple[RunLog, ActuatorTrace, dict]:
+    """Run one closed loop through the allocator and the actuator model.
+
+    Args:
+        controller: The law (its ``anti_windup`` option decides what the fed-back achieved
+            wrench does).
+        plant_set: Parameter set of the simulated hull.
+        step_s: Hull and servo integration step [s]; ``control_period_s`` a multiple of it.
+        disturbance_scale: Factor on the eq. 48 disturbance.
+        eta0: Initial pose [m, m, rad] (NED).
+        nu0: Initial body velocity [m/s, m/s, rad/s] (FRD).
+        reference: Reference (world NED).
+        duration_s: Simulated time [s].
+        control_period_s: Control (and allocation) period [s].
+        actuators: Actuator figures, limits and dynamics.
+        allocator: Allocation weights.
+        name: Run name.
+        progress: Called with a one-line status every 10 % (None: silent).
+        allocator_actuators: The actuator set the allocator believes in (default:
+            ``actuators``, the simulated one).
+
+    Returns:
+        ``(log, trace, info)``: the :class:`RunLog` (``tau`` is the controller's command),
+        the actuator trace, and ``{"diverged_at_s", "wall_time_s"}``.
+    """
+    law = make_controller(controller, control_period_s)
+    hull = VesselSimulation(parameter_set(plant_set), step_s, disturbance_scale,
+                            np.asarray(eta0, float), np.asarray(nu0, float))
+    vessel = ActuatedSimulation(hull, actuators)
+    alloc = ThrustAllocator(CyberShip2Actuators(allocator_actuators or actuators), allocator)
+    steps = int(round(duration_s / control_period_s))
+    times = np.arange(steps + 1) * control_period_s
+    refs = reference.sample_many(times)
+    recorder = LogRecorder(steps + 1)
+    trace = ActuatorTrace(times.copy(), *(np.full((steps + 1, m), np.nan)
+                                          for m in (3, 5, 3)),
+                          np.zeros(steps + 1, bool), np.zeros(steps + 1, bool),
+                          np.full((steps + 1, 5), np.nan),
+                          np.full((steps + 1, 3), np.nan))
+    active = np.ones((), bool)
+    diverged = None
+    wall0 = time.perf_counter()
+    next_report = 0.1
+    n = 0
+    for k in range(steps + 1):
+        t = float(times[k])
+        eta, nu = vessel.eta, vessel.nu
+        x_r, x_r_dot, x_r_ddot = refs[0][k], refs[1][k], refs[2][k]
+        try:
+            tau = law.step(t, eta, nu, x_r, x_r_dot, x_r_ddot)
+        except ArithmeticError:
+            diverged = t
+            break
+        recorder(BatchStep(k, t, eta, nu, x_r, x_r_dot, x_r_ddot, tau, law.state,
+                           vessel.current_disturbance(), active, hull.plant))
+        result = alloc.allocate(tau, float(nu[0]), dt=control_period_s)
+        law.feed_achieved(result.achieved)
+        trace.requested[k], trace.commands[k], trace.achieved[k] = (tau, result.commands,
+                                                                    result.achieved)
+        trace.feasible[k], trace.refused[k] = result.feasible, result.refused
+        trace.actuators[k], trace.applied[k] = vessel.actuators, vessel.tau
+        n = k + 1
+        if not np.isfinite(tau).all():
+            diverged = t
+            break
+        if k == steps:
+            break
+        vessel.set_command(result.commands)
+        vessel.advance(control_period_s)
+        if not (vessel.healthy and np.isfinite(vessel.eta).all()):
+            diverged = t
+            break
+        if progress is not None and k >= next_report * steps:
+            elapsed = time.perf_counter() - wall0
+            progress(f"  [{name}] {100 * k / steps:3.0f} %  t = {t:6.1f} s  "
+                     f"({t / max(elapsed, 1e-9):5.1f}x real time)")
+            next_report += 0.1
+    wall = time.perf_counter() - wall0
+    log = recorder.log(name, {"controller": law.name})
+    return log, trace.cut(n), {"diverged_at_s": diverged, "wall_time_s": wall}
+
+
+def capability(actuators: CyberShip2ActuatorParams, u: float = 0.0) -> np.ndarray:
+    """Largest ``|X|, |Y|, |N|`` [N, N, N m] met exactly alone at surge speed ``u`` (static).
+
+    Per axis the larger of both signs of the largest request along that axis alone (the other
+    components zero) that the static allocation meets (bisection to 1e-4 relative), as in
+    docs/actuators.md's capability table.
+    """
+    alloc = ThrustAllocator(CyberShip2Actuators(actuators))
+    out = np.zeros(3)
+    for i in range(3):
+        for sign in (1.0, -1.0):
+            lo, hi = 0.0, 50.0
+            while hi - lo > 1e-4 * hi:
+                mid = 0.5 * (lo + hi)
+                request = np.zeros(3)
+                request[i] = sign * mid
+                lo, hi = (mid, hi) if alloc.allocate(request, u).feasible else (lo, mid)
+            out[i] = max(out[i], lo)
+    return out
+
+
+def minimum_time_for(log: RunLog, model_set: str, limits: Sequence[float]) -> float:
+    """Rest-to-rest minimum time [s] over the run's initial error under ``limits``.
+
+    :func:`usv_control.analysis.fixed_time.minimum_time_s` with the accelerations of
+    :func:`~usv_control.analysis.fixed_time.max_accelerations` for the box ``limits`` (the
+    per-axis capability, each met alone: an optimistic box, so the time is a lower bound).
+    """
+    a_xy, a_psi = max_accelerations(CyberShip2(parameter_set(model_set)).M, limits)
+    e0 = log.error[0]
+    return float(minimum_time_s(math.hypot(e0[0], e0[1]), e0[2], a_xy, a_psi))
+
+
+def actuator_metrics(trace: ActuatorTrace, actuators: CyberShip2ActuatorParams,
+                     settle_from_s: float = 5.0) -> dict:
+    """Peak, total variation, saturation time and energy of one run's actuator commands.
+
+    Keys: ``peak`` (max |command| per actuator, rad/s or rad), ``peak_fraction`` (of its
+    limit), ``total_variation`` (Σ|Δcommand|), ``total_variation_after_5s``,
+    ``saturated_time_s`` (steps whose request was not met, times the period),
+    ``saturated_time_axes_s`` (per wrench axis, |achieved − requested| > 1e-6),
+    ``saturated_fraction``, ``achieved_energy`` (∫ τ_achievedᵀ τ_achieved dt, N² s) and
+    ``propeller_effort_s`` (∫ Σ (n_i / n_i,max)² dt over the three propellers).
+    """
+    t, c = trace.t, trace.commands
+    if len(t) < 2:
+        raise ValueError("an actuator trace needs at least two steps")
+    dt = np.diff(t)
+    held = np.append(dt, 0.0)
+    upper = np.asarray(actuators.upper, float)
+    lower = np.asarray(actuators.lower, float)
+    limit = np.maximum(np.abs(upper), np.abs(lower))
+    peak = np.max(np.abs(c), axis=0)
+    miss = np.abs(trace.achieved - trace.requested) > SATURATION_TOLERANCE
+    energy, _ = control_energy(t, trace.achieved)
+    n_norm = c[:, :3] / limit[:3]
+    return {
+        "peak": peak.tolist(),
+        "peak_fraction": (peak / limit).tolist(),
+        "total_variation": total_variation(c).tolist(),
+        "total_variation_after_5s": total_variation(c, t, t_from=float(t[0]) + settle_from_s
+                                                    ).tolist(),
+        "saturated_time_s": float(np.sum(held[~trace.feasible])),
+        "saturated_time_axes_s": [float(np.sum(held[miss[:, i]])) for i in range(3)],
+        "saturated_fraction": float(np.sum(held[~trace.feasible]) / (t[-1] - t[0])),
+        "refused_steps": int(np.count_nonzero(trace.refused)),
+        "achieved_energy": energy,
+        "propeller_effort_s": float(np.sum(np.sum(n_norm**2, axis=1) * held)),
+    }
+
+
+def plot_actuator_commands(traces: Mapping[str, ActuatorTrace], out_dir: Path,
+                           filename: str) -> Path:
+    """One figure: the five actuator commands (rpm, degrees) of several runs, overlaid."""
+    from usv_control.analysis.plots import _new_figure, _plot_line, _save
+
+    fig, axes = _new_figure(5, height=1.7)
+    labels = ("n1 [rpm]", "n2 [rpm]", "n3 [rpm]", "δ1 [deg]", "δ2 [deg]")
+    for run, trace in traces.items():
+        scale = np.array([_RPM, _RPM, _RPM, 180.0 / math.pi, 180.0 / math.pi])
+        values = trace.commands * scale
+        for i in range(5):
+            _plot_line(axes[i, 0], trace.t, values[:, i], label=run, lw=0.8)
+    for i in range(5):
+        axes[i, 0].set_ylabel(labels[i])
+        axes[i, 0].grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+    axes[4, 0].set_xlabel("t [s]")
+    fig.suptitle("actuator commands")
+    return _save(fig, Path(out_dir) / filename)
+
+
+def _f(x: float | None, digits: int = 3) -> str:
+    if x is None or not math.isfinite(x):
+        return "never" if x is None else str(x)
+    return f"{x:.{digits}g}"
+
+
+def actuator_report(metrics: Mapping[str, Mapping], variants: Mapping[str, tuple[str, str]],
+                    limits: Sequence[float], minimum_time_s: float,
+                    figures: Sequence[Path] = ()) -> list[str]:
+    """Markdown lines of the report's actuator section.
+
+    Args:
+        metrics: Run name -> metrics (with ``actuators`` and ``settling_ratio``).
+        variants: Run name -> ``(controller, anti-windup mode)``.
+        limits: Per-axis capability [N, N, N m] used for the minimum time.
+        minimum_time_s: The rest-to-rest minimum time [s] of the start error.
+        figures: Actuator-command figures (linked by file name).
+    """
+    lines = ["## Real actuators: allocation, saturation, anti-windup", "",
+             f"Capability at rest (each axis alone): |X| ≤ {limits[0]:.3g} N, "
+             f"|Y| ≤ {limits[1]:.3g} N, |N| ≤ {limits[2]:.3g} N·m. Rest-to-rest minimum "
+             f"time over the start error with that box (bang-bang, "
+             f"`fixed_time.minimum_time_s`): {minimum_time_s:.3g} s.", "",
+             "| run | controller | anti-windup | settling [s] | ratio to min. time | "
+             "RMSE pos. [m] | RMSE heading [rad] | saturated [s] | saturated N [s] | "
+             "energy [N² s] | propeller effort [s] | RMSE f̂ − f_u x/y/ψ |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, m in metrics.items():
+        kind, mode = variants.get(name, (name, "none"))
+        a = m["actuators"]
+        est = m.get("estimation_rmse")
+        est = "/".join(_f(x, 2) for x in est) if est is not None else "–"
+        lines.append(
+            f"| {name} | {kind} | {mode} | {_f(m.get('settling_time_s'))} | "
+            f"{_f(m.get('settling_ratio'))} | {_f(m.get('rmse_position_m'))} | "
+            f"{_f(m.get('rmse_heading_rad'))} | {_f(a['saturated_time_s'])} | "
+            f"{_f(a['saturated_time_axes_s'][2])} | {_f(a['achieved_energy'])} | "
+            f"{_f(a['propeller_effort_s'])} | {est} |")
+    lines += ["", "Actuator commands: peak (fraction of the limit) and total variation "
+              "Σ|Δ| after 5 s (chattering; rad/s for n, rad for δ).", "",
+              "| run | " + " | ".join(f"peak {n}" for n in ACTUATOR_NAMES) + " | "
+              + " | ".join(f"TV {n}" for n in ACTUATOR_NAMES) + " |",
+              "|---|" + "---|" * 10]
+    for name, m in metrics.items():
+        a = m["actuators"]
+        lines.append(f"| {name} | " + " | ".join(_f(x, 2) for x in a["peak_fraction"])
+                     + " | " + " | ".join(_f(x, 3) for x in a["total_variation_after_5s"])
+                     + " |")
+    lines += ["", *verdict(metrics, variants), ""]
+    for fig in figures:
+        lines += [f"![{Path(fig).stem}]({Path(fig).name})", ""]
+    return lines
+
+
+def verdict(metrics: Mapping[str, Mapping], variants: Mapping[str, tuple[str, str]]
+            ) -> list[str]:
+    """Plain statements: best run per mode by steady RMSE, and whether RBF-FTFOSMC leads."""
+    out = []
+    modes = sorted({mode for _, mode in variants.values()} or {"none"})
+    for mode in modes:
+        runs = {variants[n][0]: m for n, m in metrics.items() if variants[n][1] == mode}
+        if "rbf_ftfosmc" not in runs or len(runs) < 2:
+            continue
+
+        def score(m: Mapping) -> tuple[float, float]:
+            p, h = m.get("rmse_position_m"), m.get("rmse_heading_rad")
+            return (h if h is not None else math.inf, p if p is not None else math.inf)
+
+        ranked = sorted(runs, key=lambda k: score(runs[k]))
+        best = ranked[0]
+        rbf = runs["rbf_ftfosmc"]
+        settled = [k for k in runs if runs[k].get("settling_time_s") is not None]
+        text = (f"- anti-windup `{mode}`: lowest steady heading RMSE {best} "
+                f"({_f(score(runs[best])[0])} rad; RBF-FTFOSMC {_f(score(rbf)[0])} rad, "
+                f"position {_f(score(rbf)[1])} m). Settled: "
+                f"{', '.join(settled) if settled else 'none'}. ")
+        if not settled:
+            text += ("No run settles: no law tracks with these actuators, the RMSEs only rank "
+                     "failing runs, and no claim that one law beats another follows.")
+        elif "rbf_ftfosmc" in settled and min(
+                settled, key=lambda k: runs[k]["settling_time_s"]) == "rbf_ftfosmc":
+            text += "RBF-FTFOSMC settles first and beats the baselines here."
+        else:
+            text += "RBF-FTFOSMC does **not** beat the baselines here."
+        out.append(text)
+    return out

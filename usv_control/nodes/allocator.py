@@ -1,0 +1,289 @@
+"""``usv_allocator``: thrust allocation of CyberShip II behind standard messages (managed node).
+
+Subscribes ``cmd_wrench`` (``geometry_msgs/Wrench``, body FLU; only while active) and ``odom``
+(``nav_msgs/Odometry``, for the surge speed of its body-FLU twist). Publishes, at each
+wrench request, ``actuator_commands`` (``sensor_msgs/JointState``: propeller speeds and rudder
+angles, names and signs in :mod:`usv_msgs_py.joint_state`) and ``allocator/achieved_wrench``
+(``geometry_msgs/WrenchStamped``, body FLU: the force model applied to those commands at the
+surge speed used, the same stamp), and a status on ``/diagnostics``.
+
+All maths is :class:`usv_control.control.allocation.ThrustAllocator`; this node converts
+messages and guards the inputs (docs/nodes.md#thrust-allocation-usv_allocator):
+
+* each command moves at most ``rate * max(rate_window_s, time since the last command)`` from
+  the last one (node clock);
+* a non-finite or absurd request (beyond ``allocation.request_limit``), or one at an absurd
+  surge speed, never reaches an actuator: the last safe command is sent again (zero after an
+  input timeout or before any), counted as ``refused``; a request that cannot be met is
+  saturated at the smallest weighted error and counted as ``infeasible``;
+* after ``input_timeout_s`` without a request the node commands zero, rate-limited: every
+  ``rate_window_s`` a command at most ``rate * rate_window_s`` closer to zero (the actuators'
+  own pace, however long the silence was), then zero, until requests resume (counted once per
+  timeout in ``timeouts``);
+* the surge speed is the newest valid odometry's (0 before the first; invalid odometry is
+  counted and ignored).
+
+Managed: configure validates the parameters (the actuator limits by the rules of
+:class:`usv_sim.actuators.CyberShip2ActuatorParams`) and builds the publishers; only activate
+subscribes ``cmd_wrench``, so a controller that waits for its command subscribers
+(``min_command_subscribers``) sends nothing before the actuators are armed; deactivate sends
+one zero command, then silence (as ``usv_controller``).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import Wrench, WrenchStamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+
+from usv_control.config.nodes import (
+    AllocatorNodeConfig,
+    allocator_param_specs,
+    allocator_settings,
+)
+from usv_control.control.allocation import ThrustAllocator
+from usv_control.nodes.common import ParameterSet, analysis_publisher, publish_status, run_node
+from usv_control.nodes.managed import ManagedNode
+from usv_control.params import ParamError
+from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.joint_state import joint_state_from_actuators
+from usv_msgs_py.odometry import state_from_odometry
+from usv_msgs_py.qos import COMMAND_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS
+from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
+from usv_sim.actuators import CyberShip2Actuators
+
+__all__ = ["AllocatorNode", "main"]
+
+_ZERO5 = np.zeros(5)
+_NAN3 = np.full(3, np.nan)
+
+
+class AllocatorNode(ManagedNode):
+    """Turns body-wrench requests into CyberShip II actuator commands (managed node).
+
+    Parameters are declared at start and may change only while unconfigured; configure
+    validates them and builds the allocator and the publishers (see the module docstring).
+    """
+
+    def __init__(self) -> None:
+        super().__init__("usv_allocator")
+        specs = allocator_param_specs()
+        self._params = ParameterSet(self, specs, dynamic=[s.name for s in specs],
+                                    on_change=self._on_parameters, defer_errors=True)
+        self.config: AllocatorNodeConfig | None = None
+        self._allocator: ThrustAllocator | None = None
+        self._model: CyberShip2Actuators | None = None
+        self._active = False
+        self._pubs: list = []
+        self._odom_sub = None
+        self._wrench_sub = None
+        self._timeout_timer = None
+        self._diag_pub = analysis_publisher(self, DiagnosticArray, "/diagnostics",
+                                            DIAGNOSTICS_QOS)
+        self._diag_timer = None
+        self._set_diagnostics_period(self._params.values["diagnostics_period_s"])
+        self.counters = {"requests": 0, "feasible": 0, "infeasible": 0, "refused": 0,
+                         "timeouts": 0, "commands": 0, "invalid_odometry": 0, "activations": 0}
+        self._u = 0.0                       # surge speed of the newest valid odometry [m/s]
+        self._command = _ZERO5.copy()       # the last command sent (core signs)
+        self._last_command_time = 0.0       # node-clock time of that command [s]
+        self._last_request: float | None = None
+        self._activated_at = 0.0
+        self._timed_out = False
+        self._last_refusal = ""
+        self._cost = 0.0                    # cost of the last allocation [s]
+        self._max_cost = 0.0                # largest in this diagnostics window [s]
+        self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
+
+    def _set_diagnostics_period(self, period_s: float) -> None:
+        if self._diag_timer is not None:
+            self.destroy_timer(self._diag_timer)
+        self._diag_timer = self.create_timer(period_s, self._publish_diagnostics)
+
+    def _on_parameters(self, values: dict, changed: set[str]) -> None:
+        """Refuse a run-time change while configured (the node reads them at configure)."""
+        fixed = sorted(changed - {"autostart"})
+        if fixed and self.config is not None:
+            raise ParamError(f"usv_allocator.{fixed[0]}: read at configure; change it while "
+                             "unconfigured (deactivate, cleanup, set, configure)")
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def _configure(self) -> None:
+        if self._params.problems:
+            raise ParamError(next(iter(self._params.problems.values())))
+        config, weights, actuators = allocator_settings(self._params.values, "usv_allocator.")
+        self._model = CyberShip2Actuators(actuators)
+        self._allocator = ThrustAllocator(self._model, weights)
+        self._rates = actuators.rates
+        self.config = config
+        self._cmd_pub = self.create_lifecycle_publisher(JointState, "actuator_commands",
+                                                        COMMAND_PUBLISHER_QOS)
+        self._achieved_pub = self.create_lifecycle_publisher(
+            WrenchStamped, "allocator/achieved_wrench", COMMAND_PUBLISHER_QOS)
+        self._pubs = [self._cmd_pub, self._achieved_pub]
+        self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odometry,
+                                                  ODOMETRY_QOS)
+        self._u = 0.0
+        self._set_diagnostics_period(config.diagnostics_period_s)
+        self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
+        self.get_logger().info(
+            f"configured: input timeout {config.input_timeout_s:g} s, rate window "
+            f"{config.rate_window_s:g} s, propellers within [{actuators.n_main_min:.1f}, "
+            f"{actuators.n_main_max:.1f}] rad/s, rudders within +-"
+            f"{np.degrees(actuators.delta_max):.1f} deg")
+
+    def _activate(self) -> None:
+        now = self._now()
+        self._allocator.reset()
+        self._command = _ZERO5.copy()  # deactivated (or new): the actuators were sent zero
+        self._last_command_time = now
+        self._last_request = None
+        self._activated_at = now
+        self._timed_out = False
+        self._active = True
+        self.counters["activations"] += 1
+        self._wrench_sub = self.create_subscription(Wrench, "cmd_wrench", self._on_wrench,
+                                                    COMMAND_QOS)
+        self._timeout_timer = self.create_timer(self.config.rate_window_s, self._on_timer)
+        self._status = ("active: waiting for wrench requests", DiagnosticStatus.OK)
+        self.get_logger().info("active: allocating cmd_wrench to actuator_commands")
+
+    def _stop_commanding(self) -> None:
+        self._active = False
+        if self._timeout_timer is not None:
+            self.destroy_timer(self._timeout_timer)
+            self._timeout_timer = None
+        if self._wrench_sub is not None:
+            self.destroy_subscription(self._wrench_sub)
+            self._wrench_sub = None
+
+    def _deactivate(self) -> None:
+        self._stop_commanding()
+        self._publish(_ZERO5.copy(), self._now())  # the last command: zero
+        self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
+        self.get_logger().info("stopped commanding: zero actuator command sent")
+
+    def _cleanup(self) -> None:
+        self._stop_commanding()
+        if self._odom_sub is not None:
+            self.destroy_subscription(self._odom_sub)
+            self._odom_sub = None
+        for pub in self._pubs:
+            self.destroy_lifecycle_publisher(pub)
+        self._pubs = []
+        self.config, self._allocator, self._model = None, None, None
+        self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
+
+    # ---------------------------------------------------------------------- inputs
+
+    def _now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def _on_odometry(self, msg: Odometry) -> None:
+        try:
+            _, nu, _ = state_from_odometry(msg, self.config.world_frame, self.config.body_frame)
+        except InvalidMessage as exc:
+            self.counters["invalid_odometry"] += 1
+            self.get_logger().warn(f"ignoring odometry: {exc}", throttle_duration_sec=2.0)
+            return
+        self._u = float(nu[0])
+
+    def _on_wrench(self, msg: Wrench) -> None:
+        if not self._active:
+            return
+        now = self._now()
+        self.counters["requests"] += 1
+        self._last_request = now
+        if self._timed_out:
+            self._timed_out = False
+            self.get_logger().info("wrench requests resumed")
+        try:
+            tau = tau_from_wrench(msg)
+        except InvalidMessage:
+            tau = _NAN3  # the allocator refuses it (never reaches an actuator)
+        start = time.perf_counter()
+        res = self._allocator.allocate(tau, self._u, dt=self._window(now),
+                                       previous=self._command)
+        self._cost = time.perf_counter() - start
+        self._max_cost = max(self._max_cost, self._cost)
+        if res.refused:
+            self.counters["refused"] += 1
+            self._last_refusal = res.reason
+            self._status = (f"refused: {res.reason}; last safe command held",
+                            DiagnosticStatus.WARN)
+            self.get_logger().warn(f"wrench request refused ({res.reason}): last safe command "
+                                   "held", throttle_duration_sec=2.0)
+        elif not res.feasible:
+            self.counters["infeasible"] += 1
+            self._status = ("infeasible: commands saturated", DiagnosticStatus.WARN)
+        else:
+            self.counters["feasible"] += 1
+            self._status = ("allocating", DiagnosticStatus.OK)
+        self._publish(res.commands, now, res.achieved)
+
+    def _window(self, now: float) -> float:
+        """Time span [s] the next command may move over: at least one rate window."""
+        return max(now - self._last_command_time, self.config.rate_window_s)
+
+    def _on_timer(self) -> None:
+        """Input timeout: command zero, one rate window at a time."""
+        if not self._active:
+            return
+        now = self._now()
+        since = self._activated_at if self._last_request is None else self._last_request
+        if now - since <= self.config.input_timeout_s:
+            return
+        if not self._timed_out:
+            self._timed_out = True
+            self.counters["timeouts"] += 1
+            self._allocator.reset()  # a refused request now holds zero, not an old command
+            self._status = (f"no wrench request for {self.config.input_timeout_s:g} s: "
+                            "commanding zero", DiagnosticStatus.WARN)
+            self.get_logger().warn(f"no wrench request for {self.config.input_timeout_s:g} s: "
+                                   "commanding zero")
+        step = self._rates * self.config.rate_window_s  # one window per tick, not the gap
+        self._publish(np.clip(0.0, self._command - step, self._command + step), now)
+
+    def _publish(self, command: np.ndarray, now: float,
+                 achieved: np.ndarray | None = None) -> None:
+        """Send ``command`` (first: a lockstep vessel waits for it) and its achieved wrench."""
+        if achieved is None:
+            achieved = self._model.wrench(command, self._u)
+        stamp = max(now, 0.0)
+        self._cmd_pub.publish(joint_state_from_actuators(command, stamp))
+        self._achieved_pub.publish(wrench_stamped_from_tau(achieved, stamp,
+                                                           self.config.body_frame))
+        self._command = np.array(command, dtype=float)
+        self._last_command_time = now
+        self.counters["commands"] += 1
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def _publish_diagnostics(self) -> None:
+        message, level = self._status
+        values = {"lifecycle_state": self.lifecycle_state}
+        if self.configure_error is not None:
+            values["configure_error"] = self.configure_error
+        values.update({k: str(v) for k, v in self.counters.items()})
+        values.update({"surge_speed_m_s": f"{self._u:.6f}",
+                       "command": np.array2string(self._command, precision=4),
+                       "last_refusal": self._last_refusal or "none",
+                       "last_allocation_ms": f"{1e3 * self._cost:.3f}",
+                       "max_allocation_ms": f"{1e3 * self._max_cost:.3f}"})
+        self._max_cost = 0.0
+        publish_status(self, self._diag_pub, message, level, values, self._now())
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``usv_allocator`` (``ros2 run usv_control usv_allocator``)."""
+    return run_node(AllocatorNode, argv)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""``sensor_msgs/JointState`` <-> CyberShip II actuator values (commands and servo states).
+
+The core's actuator vector is ``a = (n1, n2, n3, delta1, delta2)`` in the signs of
+:mod:`usv_sim.actuators` (body FRD): propeller speeds [rad/s] positive for forward thrust
+(``n1`` port, ``n2`` starboard) and for bow thrust to starboard (``n3``), rudder angles [rad]
+positive for lift to starboard at the stern (trailing edge to port, bow swings to port).
+
+On the wire every actuator is a named joint of ``base_link`` (FLU, REP-103) with the
+right-hand rule about its axis (docs/actuators.md#on-the-wire):
+
+=======================  ==========  =========  ===============================================
+name                     field       axis       wire value
+=======================  ==========  =========  ===============================================
+``port_propeller``       velocity    +x         ``n1``: > 0 pushes forward
+``starboard_propeller``  velocity    +x         ``n2``: > 0 pushes forward
+``bow_thruster``         velocity    +y (port)  ``-n3``: > 0 pushes to port
+``port_rudder``          position    +z (up)    ``-delta1``: > 0 trailing edge to starboard
+``starboard_rudder``     position    +z (up)    ``-delta2``: > 0 trailing edge to starboard
+=======================  ==========  =========  ===============================================
+
+A positive speed pushes along the joint's axis (as Gazebo's ``Thruster`` system has it), so
+the two signs that flip are those of the FRD -> FLU map (:func:`usv_msgs_py.frames.frd_to_flu`):
+the sideways thrust and the angle about the vertical. A positive rudder position turns the
+vessel to starboard (clockwise seen from above), a negative yaw rate in FLU.
+
+Each message carries all five names, with ``position``, ``velocity`` and ``effort`` as long
+as ``name``; an entry that does not apply (a propeller's position, a rudder's velocity, every
+effort) is NaN, the convention of ros2_control's ``joint_state_broadcaster`` for an interface
+a joint lacks. (``effort`` is filled rather than left empty because rosbags refuses the
+alignment padding that Fast CDR writes after an empty trailing ``float64[]``.) A reader maps
+by name (any order, further joints ignored), requires each actuator once and its value
+finite, and ignores the entries that do not apply.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from sensor_msgs.msg import JointState
+
+from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
+
+__all__ = ["ACTUATOR_NAMES", "WIRE_SIGNS", "actuators_from_joint_state",
+           "joint_state_from_actuators"]
+
+#: Joint names of ``(n1, n2, n3, delta1, delta2)``, in that order.
+ACTUATOR_NAMES = ("port_propeller", "starboard_propeller", "bow_thruster", "port_rudder",
+                  "starboard_rudder")
+#: Wire value = sign * core value (FRD -> FLU: the sideways thrust and the rudder angles flip).
+WIRE_SIGNS = (1.0, 1.0, -1.0, -1.0, -1.0)
+#: ``True`` where the value is a joint velocity (propellers), ``False`` a position (rudders).
+_IS_VELOCITY = (True, True, True, False, False)
+_NAN = float("nan")
+
+
+def joint_state_from_actuators(values: Any, stamp_s: float, frame_id: str = "") -> JointState:
+    """Build a ``sensor_msgs/JointState`` from core actuator values.
+
+    Args:
+        values: ``(n1, n2, n3 [rad/s], delta1, delta2 [rad])`` in the core's signs.
+        stamp_s: header stamp [s], non-negative.
+        frame_id: header frame id (joint states have none; default empty).
+
+    Returns:
+        The message: five names, velocities of the propellers and positions of the rudders
+        in the wire signs, NaN where an entry does not apply (efforts: all NaN).
+
+    Raises:
+        ValueError: on a wrong shape, non-finite values or a negative stamp.
+    """
+    a = np.asarray(values, dtype=float)
+    if a.shape != (5,):
+        raise ValueError(f"actuator values must have shape (5,), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"actuator values must be finite, got {a}")
+    msg = JointState()
+    msg.header.stamp = seconds_to_time(stamp_s)
+    msg.header.frame_id = frame_id
+    msg.name = list(ACTUATOR_NAMES)
+    wire = [s * float(x) + 0.0 for s, x in zip(WIRE_SIGNS, a.tolist())]  # + 0.0: no -0.0
+    msg.velocity = [w if v else _NAN for w, v in zip(wire, _IS_VELOCITY)]
+    msg.position = [_NAN if v else w for w, v in zip(wire, _IS_VELOCITY)]
+    msg.effort = [_NAN] * 5
+    return msg
+
+
+def actuators_from_joint_state(msg: JointState) -> tuple[np.ndarray, float]:
+    """Read core actuator values and the stamp from a ``sensor_msgs/JointState``.
+
+    Returns:
+        ``(values, stamp_s)``: ``(n1, n2, n3 [rad/s], delta1, delta2 [rad])`` in the core's
+        signs, and the header stamp [s].
+
+    Raises:
+        InvalidMessage: an actuator missing or named twice, ``position`` or ``velocity``
+            not as long as ``name``, a needed value not finite, or an invalid stamp.
+    """
+    names = list(msg.name)
+    index: dict[str, int] = {}
+    for i, name in enumerate(names):
+        if name in ACTUATOR_NAMES:
+            if name in index:
+                raise InvalidMessage(f"joint state names {name!r} twice")
+            index[name] = i
+    missing = [n for n in ACTUATOR_NAMES if n not in index]
+    if missing:
+        raise InvalidMessage(f"joint state lacks {', '.join(missing)}")
+    out = []
+    for name, sign, is_velocity in zip(ACTUATOR_NAMES, WIRE_SIGNS, _IS_VELOCITY):
+        field = "velocity" if is_velocity else "position"
+        array = msg.velocity if is_velocity else msg.position
+        if len(array) != len(names):
+            raise InvalidMessage(f"joint state has {len(array)} {field} entries for "
+                                 f"{len(names)} names")
+        value = float(array[index[name]])
+        if not math.isfinite(value):
+            raise InvalidMessage(f"non-finite {field} of {name}: {value}")
+        out.append(sign * value + 0.0)
+    return np.array(out), time_to_seconds(msg.header.stamp)
