@@ -6,11 +6,14 @@ the default frame ids and :class:`~usv_msgs_py.conventions.InvalidMessage`. The 
 converters need the ROS message packages and must be imported explicitly from their module:
 :mod:`usv_msgs_py.stamps` (``builtin_interfaces/Time``), :mod:`usv_msgs_py.odometry`
 (``nav_msgs/Odometry``), :mod:`usv_msgs_py.wrench` (``geometry_msgs/Wrench[Stamped]``),
-:mod:`usv_msgs_py.path` (``nav_msgs/Path``) and :mod:`usv_msgs_py.vector3`
-(``geometry_msgs/Vector3[Stamped]``); likewise :mod:`usv_msgs_py.qos` (QoS profiles; needs
+:mod:`usv_msgs_py.path` (``nav_msgs/Path``), :mod:`usv_msgs_py.vector3`
+(``geometry_msgs/Vector3[Stamped]``), :mod:`usv_msgs_py.pose_covariance`
+(``geometry_msgs/PoseWithCovarianceStamped``) and :mod:`usv_msgs_py.joint_state`
+(``sensor_msgs/JointState`` of the actuators); likewise :mod:`usv_msgs_py.qos` (QoS profiles; needs
 ``rclpy.qos``). :mod:`usv_msgs_py.cdr` (a raw-CDR ``nav_msgs/Path`` read straight into the
 reference arrays) and :mod:`usv_msgs_py.path_arrays` (the Path rules it shares with
-:mod:`usv_msgs_py.path`) need no ROS.
+:mod:`usv_msgs_py.path`) need no ROS, nor does :mod:`usv_msgs_py.covariance` (the 3x3 <-> 6x6
+covariance maps).
 """
 
 from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, InvalidMessage

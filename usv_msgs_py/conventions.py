@@ -17,7 +17,9 @@ Conventions:
   z velocity, roll/pitch rates, z force, roll/pitch moments) are written as 0. On the way
   *in* they are required to be finite but otherwise ignored: they are expected to be ~0 and
   no tolerance is enforced (a tilted orientation contributes only the heading of its body x
-  axis projected on the plane). Covariances are written as zeros and ignored when read.
+  axis projected on the plane). Covariances are written as zeros and ignored when read,
+  except by the converters that carry them on purpose (:mod:`~usv_msgs_py.covariance`:
+  the planar block at indices (0, 1, 5), a large variance on the unused axes).
 * Frame ids are compared strictly, except that a single leading ``'/'`` (ROS 1 style) on
   either side is ignored. An empty ``child_frame_id`` is *refused*: REP-105 puts the
   Odometry twist in the child frame, so without it the sign of sway and yaw rate is

@@ -3,7 +3,9 @@
 The pose is in the world frame (``odom``, ENU on the wire), the twist in the child frame
 (``base_link``, FLU on the wire, REP-105); hence an empty ``child_frame_id`` is refused when
 reading. Out-of-plane components are written as 0 and, when read, must be finite but are
-otherwise ignored (see :mod:`usv_msgs_py.conventions`). Needs ``nav_msgs``.
+otherwise ignored (see :mod:`usv_msgs_py.conventions`). Covariances are zero unless given
+(:func:`odometry_from_state`) and read separately (:func:`covariances_from_odometry`), with the
+index and sign maps of :mod:`usv_msgs_py.covariance`. Needs ``nav_msgs``.
 """
 
 from __future__ import annotations
@@ -22,10 +24,18 @@ from usv_msgs_py.conventions import (
     vec3_in,
     yaw_of,
 )
+from usv_msgs_py.covariance import (
+    UNOBSERVED_VARIANCE,
+    pose_covariance_from_ros,
+    pose_covariance_to_ros,
+    twist_covariance_from_ros,
+    twist_covariance_to_ros,
+)
 from usv_msgs_py.frames import enu_pose_to_ned, flu_to_frd, frd_to_flu, ned_pose_to_enu
 from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
 
 __all__ = [
+    "covariances_from_odometry",
     "odometry_from_state",
     "state_from_odometry",
 ]
@@ -37,13 +47,18 @@ def odometry_from_state(
     stamp_s: float,
     frame_id: str = WORLD_FRAME,
     child_frame_id: str = BODY_FRAME,
+    pose_covariance: Any = None,
+    twist_covariance: Any = None,
+    unobserved: float = UNOBSERVED_VARIANCE,
 ) -> Odometry:
     """Build a ``nav_msgs/Odometry`` from a Fossen state.
 
     The pose is written in ``frame_id`` (ENU): ``position = (y_east, x_north, 0)`` and the
     orientation is the yaw quaternion of ``pi/2 - psi``. The twist is written in
     ``child_frame_id`` (FLU): ``linear = (u, -v, 0)``, ``angular = (0, 0, -r)``.
-    Covariances are left at zero.
+    Each covariance is left at zero unless given; a given one is mapped to ENU / FLU at the
+    indices (0, 1, 5) with ``unobserved`` on the unused diagonal
+    (:mod:`usv_msgs_py.covariance`).
 
     Args:
         eta: world NED pose ``[x m, y m, psi rad]``.
@@ -51,6 +66,9 @@ def odometry_from_state(
         stamp_s: header stamp [s], non-negative.
         frame_id: world frame id of the pose.
         child_frame_id: body frame id of the twist.
+        pose_covariance: (3, 3) covariance of ``eta`` (NED), or None.
+        twist_covariance: (3, 3) covariance of ``nu`` (FRD), or None.
+        unobserved: variance written for the unused axes of a given covariance.
 
     Returns:
         The Odometry message.
@@ -70,6 +88,10 @@ def odometry_from_state(
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
     lin.x, lin.y, lin.z = float(flu[0]), float(flu[1]), 0.0
     ang.x, ang.y, ang.z = 0.0, 0.0, float(flu[2])
+    if pose_covariance is not None:
+        msg.pose.covariance = pose_covariance_to_ros(pose_covariance, unobserved)
+    if twist_covariance is not None:
+        msg.twist.covariance = twist_covariance_to_ros(twist_covariance, unobserved)
     return msg
 
 
@@ -107,3 +129,16 @@ def state_from_odometry(
     eta = enu_pose_to_ned([p.x, p.y, yaw])
     nu = flu_to_frd([lin.x, lin.y, ang.z])
     return eta, nu, stamp_s
+
+
+def covariances_from_odometry(msg: Odometry) -> tuple[np.ndarray, np.ndarray]:
+    """The planar covariances of a ``nav_msgs/Odometry``, in Fossen frames.
+
+    Only the x, y, rot z entries are read; the blocks are returned as found (not validated).
+
+    Returns:
+        ``(pose_covariance, twist_covariance)``: (3, 3) covariance of ``[x, y, psi]`` (NED) and
+        of ``[u, v, r]`` (FRD).
+    """
+    return (pose_covariance_from_ros(msg.pose.covariance),
+            twist_covariance_from_ros(msg.twist.covariance))

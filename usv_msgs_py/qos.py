@@ -11,8 +11,8 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ["ANALYSIS_QOS", "CLOCK_QOS", "COMMAND_PUBLISHER_QOS", "COMMAND_QOS",
-           "DIAGNOSTICS_QOS", "ODOMETRY_PUBLISHER_QOS", "ODOMETRY_QOS", "PATH_QOS",
-           "STREAM_HISTORY_DEPTH", "publisher_profile"]
+           "DIAGNOSTICS_QOS", "MEASUREMENT_QOS", "ODOMETRY_PUBLISHER_QOS", "ODOMETRY_QOS",
+           "PATH_QOS", "STREAM_HISTORY_DEPTH", "publisher_profile"]
 
 # Odometry (plant -> controller): small, frequent, latest wins. Keep-last 1 so that a
 # subscriber that stalls resumes on the newest state instead of working through a queue of
@@ -24,6 +24,18 @@ ODOMETRY_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
     reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+# Sensor measurements into the observer (pose or noisy odometry from a driver or the simulator):
+# the subscription is best effort, which matches reliable and best-effort writers alike (motion
+# capture and GNSS drivers often publish with rclpy's qos_profile_sensor_data), and keeps the
+# last 10 so a burst is fused whole (the observer orders by stamp). The simulator publishes
+# measurements with ODOMETRY_PUBLISHER_QOS (reliable).
+MEASUREMENT_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )
 

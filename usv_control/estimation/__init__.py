@@ -1,0 +1,24 @@
+"""State estimation: an EKF of pose, body velocity and force bias on the CyberShip II model.
+
+Pure numpy; imports ``usv_control.params`` and ``usv_sim`` only (never rclpy, nodes or apps).
+Method, tuning and time handling: ``docs/observer.md``.
+"""
+
+from usv_control.estimation.model import NX, ProcessModel
+from usv_control.estimation.observer import (
+    MEASUREMENT_REASONS,
+    WRENCH_REASONS,
+    EkfObserver,
+    Estimate,
+    ObserverParams,
+)
+
+__all__ = [
+    "MEASUREMENT_REASONS",
+    "NX",
+    "WRENCH_REASONS",
+    "EkfObserver",
+    "Estimate",
+    "ObserverParams",
+    "ProcessModel",
+]
