@@ -26,6 +26,7 @@ setup(
     install_requires=[
         "numpy>=1.24",
         "scipy>=1.10",
+        "daqp>=0.11",
         "matplotlib>=3.6",
         "PyYAML>=6.0",
         "rosbags>=0.11.9",
@@ -40,6 +41,7 @@ setup(
         ],
         "dev": ["pytest>=8", "ruff>=0.5"],
         "parquet": ["pyarrow>=14"],
+        "study-dask": ["distributed>=2024.1"],  # usv study ... --scheduler tcp://HOST:PORT
     },
     zip_safe=True,
     maintainer="usv_control maintainers",
@@ -53,6 +55,8 @@ setup(
             "usv_controller = usv_control.nodes.controller:main",
             "usv_trajectory = usv_control.nodes.trajectory:main",
             "usv_recorder = usv_control.nodes.recorder:main",
+            "usv_allocator = usv_control.nodes.allocator:main",
+            "usv_observer = usv_control.nodes.observer:main",
         ],
     },
 )

@@ -18,7 +18,8 @@ from pathlib import Path
 import pytest
 from rostest import REPO, node_command, probe, processes, ros_env
 
-EXECUTABLES = ("usv_simulator", "usv_controller", "usv_trajectory", "usv_recorder")
+EXECUTABLES = ("usv_simulator", "usv_controller", "usv_trajectory", "usv_recorder",
+               "usv_observer", "usv_allocator")
 SOURCES = ("usv_control", "usv_sim", "usv_msgs_py", "config", "launch", "resource",
            "package.xml", "setup.py", "setup.cfg")
 

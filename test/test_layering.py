@@ -2,8 +2,9 @@
 
 Layers of ``usv_control``, lowest first; a module may import its own layer and those below it,
 plus ``usv_sim`` and, from ``bags`` up, ``usv_msgs_py`` (see ``usv_control/__init__.py`` and
-``docs/architecture.md``). The pure core (``params``, ``control``, ``analysis``, ``config``) and
-``usv_sim`` import no ROS at all; ``usv_sim`` and ``usv_msgs_py`` never import ``usv_control``.
+``docs/architecture.md``). The pure core (``params``, ``control``, ``estimation``, ``analysis``,
+``config``) and ``usv_sim`` import no ROS at all; ``usv_sim`` and ``usv_msgs_py`` never import
+``usv_control``.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("usv_control", "usv_sim", "usv_msgs_py")
-LAYERS = ("params", "control", "analysis", "config", "bags", "nodes", "apps")
-CORE = {"params", "control", "analysis", "config"}
+LAYERS = ("params", "control", "estimation", "analysis", "config", "bags", "nodes", "apps")
+CORE = {"params", "control", "estimation", "analysis", "config"}
 #: Top-level modules that belong to ROS (client library, message packages, bag-type support).
 ROS_ROOTS = ("rclpy", "rosidl_runtime_py", "rosidl_parser", "rcl_interfaces", "builtin_interfaces",
              "lifecycle_msgs", "rosgraph_msgs")

@@ -258,3 +258,37 @@ def test_bringup_no_activate_leaves_the_controller_inactive(tmp_path: Path) -> N
     # the vessel ran (discovery decides when the recorder's reader matched: not how many)
     assert len(data["/odom"]) > 0
     assert data.get("/cmd_wrench", []) == []  # ... and never commanded
+
+
+def test_achieved_wrench_feeds_the_anti_windup(tmp_path: Path) -> None:
+    """With feedback on, each achieved wrench reaches the law; a NaN one is refused, counted."""
+    from geometry_msgs.msg import WrenchStamped
+
+    from usv_msgs_py.qos import COMMAND_QOS
+    from usv_msgs_py.wrench import wrench_stamped_from_tau
+
+    env = ros_env(59, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        ctl = start("controller", node_command(
+            CONTROLLER, *MANAGED, "-p", "achieved_wrench_feedback:=true",
+            "-p", "anti_windup:=freeze"))
+        feed = _Feed(p, ctl)
+        achieved = p.node.create_publisher(WrenchStamped, "allocator/achieved_wrench",
+                                           COMMAND_QOS)
+        assert feed.set("configure") == "inactive"
+        p.spin_until(lambda: achieved.get_subscription_count() == 1, 30, "the feedback", [ctl])
+        assert feed.set("activate") == "active"
+        sent = 0
+        while int(feed.values().get("achieved_wrenches", 0)) < 10:
+            achieved.publish(wrench_stamped_from_tau(np.array([1.0, 0.5, 0.1]), feed.now()))
+            sent += 1
+            assert sent < 3000, "the controller never counted an achieved wrench"
+            p.spin_for(0.01)
+        bad = wrench_stamped_from_tau(np.zeros(3), feed.now())
+        bad.wrench.force.x = float("nan")
+        achieved.publish(bad)
+        p.spin_until(lambda: feed.values().get("invalid_achieved") == "1", 30,
+                     "the NaN achieved wrench counted", [ctl])
+        feed.client.close()
+        assert ctl.stop(signal.SIGINT) == 0
+    assert "Traceback" not in ctl.text()

@@ -6,12 +6,13 @@ draws it):
 
 * ``params``    declared parameters (description, range) used by every layer;
 * ``control``   the laws: fractional operators, RBF estimator, controllers, references, bounds;
-* ``analysis``  run logs, metrics, plots and reports;
+* ``estimation`` the state observer (EKF on the vessel model: pose, body velocity, force bias);
+* ``analysis``  the closed-loop runner (one vessel or a batch), run logs, metrics, plots, reports;
 * ``config``    the typed schema of the YAML files in ``config/`` (nodes and scenarios);
 * ``bags``      rosbag2/MCAP I/O, info, analysis from bags, export, replay;
 * ``nodes``     the ROS 2 nodes (thin: messages and parameters around the core);
 * ``apps``      the ``usv`` command line: experiment, bringup, demo.
 
-``params``, ``control``, ``analysis`` and ``config`` are the pure core: numpy/scipy only, no
-rclpy and no ROS message types.
+``params``, ``control``, ``estimation``, ``analysis`` and ``config`` are the pure core: numpy/scipy
+only, no rclpy and no ROS message types.
 """

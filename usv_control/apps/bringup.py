@@ -32,9 +32,13 @@ NODE_MODULES = {
     "usv_controller": "usv_control.nodes.controller",
     "usv_trajectory": "usv_control.nodes.trajectory",
     "usv_recorder": "usv_control.nodes.recorder",
+    "usv_allocator": "usv_control.nodes.allocator",
+    "usv_observer": "usv_control.nodes.observer",
 }
-#: Managed (lifecycle) nodes: ``usv bringup`` takes them through their transitions.
-MANAGED_NODES = ("usv_controller",)
+#: Managed (lifecycle) nodes: ``usv bringup`` takes them through their transitions, in this
+#: order (the actuators last). ``usv_allocator`` runs only for a scenario with a
+#: ``usv_allocator`` section (see :func:`run_bringup`).
+MANAGED_NODES = ("usv_controller", "usv_allocator")
 #: Topics of one vessel's stack (relative names), what ``usv demo`` records (no ``/clock``:
 #: lockstep runs on message stamps).
 STACK_TOPICS = ("odom", "cmd_wrench", "reference_path", "controller/command",
@@ -350,6 +354,17 @@ def namespaced_params_file(scenario: Path, namespace: str | None, out_dir: Path)
     return out
 
 
+def _has_section(scenario: Path, node: str) -> bool:
+    """True when the parameter file has a section for ``node`` (at its top level)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(Path(scenario).read_text())
+    except (OSError, yaml.YAMLError):
+        return False  # the nodes report the file's problem themselves
+    return isinstance(doc, dict) and node in doc
+
+
 def _lifecycle_command(nodes: Sequence[str], activate: bool) -> list[str]:
     """The ``usv lifecycle`` process that configures (and activates) ``nodes`` in turn."""
     transitions = ["configure", "activate"] if activate else ["configure"]
@@ -406,14 +421,23 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
         overrides["usv_simulator"]["mode"] = mode
     if duration_s is not None:
         overrides["usv_simulator"]["stop_after_s"] = repr(float(duration_s))
+    if _has_section(scenario, "usv_allocator"):
+        overrides["usv_allocator"] = {}
+        if mode == "lockstep":
+            # the allocator's input timeout on simulated time (a stalled loop is no timeout),
+            # and the controller's first command only once the armed allocator subscribes
+            overrides["usv_allocator"]["use_sim_time"] = "true"
+            gate = overrides["usv_controller"].get("min_command_subscribers", "1")
+            overrides["usv_controller"]["min_command_subscribers"] = gate
     for node in MANAGED_NODES:
-        overrides[node]["autostart"] = "false"  # bringup drives the transitions
+        if node in overrides:
+            overrides[node]["autostart"] = "false"  # bringup drives the transitions
     if not simulate:
         if mode is not None or duration_s is not None:
             raise ValueError("--mode and --duration drive the simulator; not with "
                              "--no-simulator")
         del overrides["usv_simulator"]
-    managed = [_qualified(n, namespace) for n in MANAGED_NODES]
+    managed = [_qualified(n, namespace) for n in MANAGED_NODES if n in overrides]
     node_params = namespaced_params_file(scenario, namespace, log_dir)
     say = echo or (lambda _line: None)
     say(f"usv bringup: ROS_DOMAIN_ID={domain}, discovery "

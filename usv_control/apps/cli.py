@@ -209,6 +209,11 @@ def build_parser() -> argparse.ArgumentParser:
     lifecycle_parser(sub.add_parser("lifecycle", help="state and transitions of managed "
                                     "nodes (what ros2 lifecycle does)"))
 
+    from usv_control.apps.study import build_parser as study_parser
+
+    study_parser(sub.add_parser("study", help="Monte Carlo studies over many starts "
+                                "(fixed-time claim, ...)"))
+
     bag = sub.add_parser("bag", help="inspect, replay, analyse and export recorded bags")
     bsub = bag.add_subparsers(dest="bag_command", required=True)
     info = bsub.add_parser("info", help="topics, types, counts, rates, duration, gaps")

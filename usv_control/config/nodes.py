@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.controllers import controller_param_specs
 from usv_control.control.trajectories import (
     Circle,
@@ -24,14 +25,22 @@ from usv_control.control.trajectories import (
     StraightLine,
     waypoint_reference,
 )
+from usv_control.estimation import ObserverParams
 from usv_control.params import ParamError, ParamSpec, build, param, specs_of
+from usv_sim.actuators import CS2_ACTUATORS, CyberShip2ActuatorParams
 from usv_sim.parameters import PARAMETER_SETS
+from usv_sim.sensors import SensorParams
 
 __all__ = [
-    "ControllerNodeConfig", "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode", "SimulatorConfig",
-    "SimulatorNodeConfig", "TrajectoryConfig", "TrajectoryNodeConfig", "Trigger",
-    "controller_node_param_specs", "make_reference", "simulator_param_specs", "split_build",
-    "trajectory_param_specs",
+    "ACTUATOR_PREFIX", "ALLOCATION_PREFIX", "ActuatorLimitsConfig", "AllocatorNodeConfig",
+    "InputMode", "actuators_from_values", "allocator_param_specs", "allocator_settings",
+    "simulator_actuator_param_specs",
+    "EKF_PREFIX", "SENSOR_PREFIX", "ControllerNodeConfig", "MeasurementInput",
+    "ObserverNodeConfig", "PublishOn", "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode",
+    "SimulatorConfig", "SimulatorNodeConfig", "TrajectoryConfig", "TrajectoryNodeConfig",
+    "Trigger", "WrenchInput", "controller_node_param_specs", "make_reference",
+    "observer_param_specs", "sensor_from_values", "simulator_param_specs",
+    "simulator_sensor_param_specs", "split_build", "trajectory_param_specs",
 ]
 
 
@@ -124,6 +133,15 @@ class ControllerNodeConfig:
                                              "many", 0, 100)
     autostart: bool = param(False, "configure and activate at start (simulation); false on a "
                             "real vessel: commands start only when an operator activates")
+    achieved_wrench_feedback: bool = param(False, "feed allocator/achieved_wrench back to the "
+                                           "law's anti-windup (see anti_windup)")
+
+
+class InputMode(enum.Enum):
+    """What the simulator node takes as its command (docs/actuators.md)."""
+
+    BODY_WRENCH = "body_wrench"  # geometry_msgs/Wrench on cmd_wrench, applied exactly
+    ACTUATORS = "actuators"      # sensor_msgs/JointState on actuator_commands
 
 
 class SimMode(enum.Enum):
@@ -157,6 +175,9 @@ class SimulatorNodeConfig:
                                               "topic has this many", 0, 100)
     progress_period_s: float = param(10.0, "log progress every this many simulated seconds "
                                      "(0 = never)", 0.0, 1e6)
+    input_mode: InputMode = param(InputMode.BODY_WRENCH, "body_wrench (cmd_wrench applied "
+                                  "exactly) or actuators (actuator_commands through the "
+                                  "actuator dynamics and force model)")
 
 
 @dataclass(frozen=True)
@@ -180,6 +201,33 @@ def simulator_param_specs() -> list[ParamSpec]:
         specs_of(SimulatorNodeConfig)
 
 
+#: Prefix of the simulator's sensor-model parameters (``sensor.enabled``, ``sensor.rate_hz``...).
+SENSOR_PREFIX = "sensor."
+
+
+def simulator_sensor_param_specs() -> list[ParamSpec]:
+    """Declarations of the ``usv_simulator`` sensor model, prefixed ``sensor.``.
+
+    ``sensor.enabled`` and the fields of :class:`usv_sim.sensors.SensorParams` (docs/sensing.md).
+    """
+    return [ParamSpec(SENSOR_PREFIX + "enabled", False,
+                      "publish the sensor model's measurements instead of the exact state "
+                      "(realtime mode only; false = the exact state on odom)")] + \
+        specs_of(SensorParams, SENSOR_PREFIX)
+
+
+def sensor_from_values(values: Mapping[str, Any], where: str = "") -> SensorParams | None:
+    """The sensor of the ``sensor.*`` keys of ``values`` (other keys ignored), None if disabled.
+
+    Raises:
+        ParamError: A bad value (one line naming the parameter).
+    """
+    sub = {k[len(SENSOR_PREFIX):]: v for k, v in values.items() if k.startswith(SENSOR_PREFIX)}
+    if not sub.pop("enabled", False):
+        return None
+    return build(SensorParams, sub, prefix=SENSOR_PREFIX, where=where)
+
+
 def trajectory_param_specs() -> list[ParamSpec]:
     """Declarations of every ``usv_trajectory`` parameter."""
     return [ParamSpec("shape", "circle", "reference shape", choices=SHAPES)] + \
@@ -189,6 +237,184 @@ def trajectory_param_specs() -> list[ParamSpec]:
 def controller_node_param_specs() -> list[ParamSpec]:
     """Declarations of every ``usv_controller`` parameter (node settings and the law)."""
     return specs_of(ControllerNodeConfig) + controller_param_specs()
+
+
+class MeasurementInput(enum.Enum):
+    """What the observer node is fed."""
+
+    POSE = "pose"          # geometry_msgs/PoseWithCovarianceStamped on ``pose``
+    ODOMETRY = "odometry"  # noisy nav_msgs/Odometry on ``odom_measured``
+
+
+class WrenchInput(enum.Enum):
+    """Which wrench the observer node takes as the input of its model."""
+
+    CMD_WRENCH = "cmd_wrench"                  # Wrench, stamped with its arrival time
+    CONTROLLER_COMMAND = "controller_command"  # WrenchStamped ``controller/command``
+    APPLIED_WRENCH = "applied_wrench"          # WrenchStamped ``ground_truth/applied_wrench``
+
+
+class PublishOn(enum.Enum):
+    """When the observer node publishes its estimate."""
+
+    TIMER = "timer"              # at publish_rate_hz on the node clock
+    MEASUREMENT = "measurement"  # after each fused measurement
+
+
+@dataclass(frozen=True)
+class ObserverNodeConfig:
+    """Settings of the observer node beyond the filter tuning (section ``usv_observer``)."""
+
+    input: MeasurementInput = param(MeasurementInput.POSE, "pose (PoseWithCovarianceStamped "
+                                    "on pose) or odometry (noisy Odometry on odom_measured)")
+    wrench_input: WrenchInput = param(WrenchInput.CMD_WRENCH, "model input: cmd_wrench "
+                                      "(stamped on arrival), controller_command or "
+                                      "applied_wrench (WrenchStamped, by stamp)")
+    publish_on: PublishOn = param(PublishOn.TIMER, "publish odom at publish_rate_hz (timer) "
+                                  "or after each fused measurement")
+    publish_rate_hz: float = param(100.0, "rate of odom with publish_on timer [Hz]", 0.1,
+                                   10000.0)
+    measurement_timeout_s: float = param(0.5, "stop publishing odom when the newest fused "
+                                         "measurement is older than this [s]", 0.0, 60.0,
+                                         open_low=True)
+    world_frame: str = param("odom", "header.frame_id of the measurements and of odom (ENU)")
+    body_frame: str = param("base_link", "child_frame_id of the odometry in and out (FLU)")
+    diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
+
+
+#: Prefix of the observer node's filter tuning (the fields of ``ObserverParams``).
+EKF_PREFIX = "ekf."
+
+
+def observer_param_specs() -> list[ParamSpec]:
+    """Declarations of every ``usv_observer`` parameter (node settings and filter tuning)."""
+    return [ParamSpec("nominal_model", "B_completed", "vessel parameter set of the observer's "
+                      "model", choices=tuple(PARAMETER_SETS))] + \
+        specs_of(ObserverNodeConfig) + specs_of(ObserverParams, EKF_PREFIX)
+
+
+#: Prefix of the actuator limits and dynamics (``actuators.n_main_max`` ...), in the
+#: ``usv_simulator`` and ``usv_allocator`` sections alike.
+ACTUATOR_PREFIX = "actuators."
+#: Prefix of the allocator's weights (the fields of ``AllocatorConfig``).
+ALLOCATION_PREFIX = "allocation."
+_A = CS2_ACTUATORS
+_RPM = "(2000 rpm = 209.44 rad/s)"
+
+
+@dataclass(frozen=True)
+class ActuatorLimitsConfig:
+    """Limits and dynamics of the CyberShip II actuators (``actuators.*``; docs/actuators.md).
+
+    The defaults are those of :data:`usv_sim.actuators.CS2_ACTUATORS`. The ranges declare the
+    signs (ROS shows them); the rules themselves (each limit pair ``min < 0 < max``, rates
+    and time constants > 0) are that dataclass's, checked by :meth:`params` when the set is
+    built, so a scenario file and a node refuse alike, in one line naming the field.
+    """
+
+    n_main_min: float = param(_A.n_main_min, "main propeller speed, lower limit (< 0) [rad/s] "
+                              + _RPM, -1e4, 0.0)
+    n_main_max: float = param(_A.n_main_max, "main propeller speed, upper limit [rad/s]",
+                              0.0, 1e4, open_low=True)
+    n_bow_min: float = param(_A.n_bow_min, "bow thruster speed, lower limit (< 0) [rad/s]",
+                             -1e4, 0.0)
+    n_bow_max: float = param(_A.n_bow_max, "bow thruster speed, upper limit [rad/s]", 0.0,
+                             1e4, open_low=True)
+    delta_min: float = param(_A.delta_min, "rudder angle, lower limit (< 0) [rad] (model "
+                             "sign)", -1.5707, 0.0)
+    delta_max: float = param(_A.delta_max, "rudder angle, upper limit [rad] (model sign)",
+                             0.0, 1.5707, open_low=True)
+    n_main_rate: float = param(_A.n_main_rate, "main propeller acceleration limit [rad/s^2]",
+                               0.0, 1e6, open_low=True)
+    n_bow_rate: float = param(_A.n_bow_rate, "bow thruster acceleration limit [rad/s^2]",
+                              0.0, 1e6, open_low=True)
+    delta_rate: float = param(_A.delta_rate, "rudder rate limit [rad/s]", 0.0, 1e3,
+                              open_low=True)
+    tau_main: float = param(_A.tau_main, "main propeller time constant [s]", 0.0, 1e3,
+                            open_low=True)
+    tau_bow: float = param(_A.tau_bow, "bow thruster time constant [s]", 0.0, 1e3,
+                           open_low=True)
+    tau_rudder: float = param(_A.tau_rudder, "rudder servo time constant [s]", 0.0, 1e3,
+                              open_low=True)
+
+    def __post_init__(self) -> None:
+        """Refuse a set :class:`usv_sim.actuators.CyberShip2ActuatorParams` refuses."""
+        self.params()
+
+    def params(self) -> CyberShip2ActuatorParams:
+        """The full actuator set: the 2004 figures with these limits and dynamics.
+
+        Raises:
+            ValueError: A limit pair not ordered ``min < 0 < max`` or a rate or time
+                constant not > 0 (one line naming the field).
+        """
+        return dataclasses.replace(
+            CS2_ACTUATORS, **{f.name: getattr(self, f.name)
+                              for f in dataclasses.fields(self)})
+
+
+def simulator_actuator_param_specs() -> list[ParamSpec]:
+    """Declarations of the ``usv_simulator`` actuator model, prefixed ``actuators.``."""
+    return specs_of(ActuatorLimitsConfig, ACTUATOR_PREFIX)
+
+
+def actuators_from_values(values: Mapping[str, Any], where: str = ""
+                          ) -> CyberShip2ActuatorParams:
+    """The actuator set of the ``actuators.*`` keys of ``values`` (other keys ignored).
+
+    Raises:
+        ParamError: A bad value or an unordered limit pair (one line naming the parameter).
+    """
+    sub = {k[len(ACTUATOR_PREFIX):]: v for k, v in values.items()
+           if k.startswith(ACTUATOR_PREFIX)}
+    return build(ActuatorLimitsConfig, sub, prefix=ACTUATOR_PREFIX, where=where).params()
+
+
+@dataclass(frozen=True)
+class AllocatorNodeConfig:
+    """Settings of the thrust-allocation node (section ``usv_allocator``; docs/nodes.md)."""
+
+    input_timeout_s: float = param(0.5, "command zero (rate-limited) after this long without "
+                                   "a wrench request [s]", 0.0, 60.0, open_low=True)
+    rate_window_s: float = param(0.01, "a new command moves at most rate * max(this, time "
+                                 "since the last command) from the last one; also the period "
+                                 "of the zero commands after an input timeout. Set it to the "
+                                 "controller's period [s]", 1e-4, 1.0)
+    world_frame: str = param("odom", "expected header.frame_id of odometry (ENU)")
+    body_frame: str = param("base_link", "expected child_frame_id of odometry and frame_id "
+                            "of the achieved wrench (FLU)")
+    diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
+    autostart: bool = param(False, "configure and activate at start (simulation); false on a "
+                            "real vessel: commands start only when an operator activates")
+
+
+def allocator_param_specs() -> list[ParamSpec]:
+    """Declarations of every ``usv_allocator`` parameter.
+
+    The node settings, the weights (``allocation.*``, :class:`AllocatorConfig`) and the
+    actuator limits (``actuators.*``, :class:`ActuatorLimitsConfig`; the time constants are
+    declared so that one block fits both sections, the allocator does not use them).
+    """
+    return specs_of(AllocatorNodeConfig) + specs_of(AllocatorConfig, ALLOCATION_PREFIX) + \
+        specs_of(ActuatorLimitsConfig, ACTUATOR_PREFIX)
+
+
+def allocator_settings(values: Mapping[str, Any], where: str = ""
+                       ) -> tuple[AllocatorNodeConfig, AllocatorConfig,
+                                  CyberShip2ActuatorParams]:
+    """Node settings, weights and actuator set of the ``usv_allocator`` parameters.
+
+    Raises:
+        ParamError: An unknown key or a bad value (one line naming the parameter).
+    """
+    values = {k: v for k, v in values.items() if k not in ROS_BUILTIN_PARAMETERS}
+    weights = {k[len(ALLOCATION_PREFIX):]: v for k, v in values.items()
+               if k.startswith(ALLOCATION_PREFIX)}
+    rest = {k: v for k, v in values.items()
+            if not k.startswith((ALLOCATION_PREFIX, ACTUATOR_PREFIX))}
+    node = build(AllocatorNodeConfig, rest, where=where)
+    config = build(AllocatorConfig, weights, prefix=ALLOCATION_PREFIX, where=where)
+    return node, config, actuators_from_values(values, where)
 
 
 #: Parameters ROS 2 itself declares on every node; accepted in any section.

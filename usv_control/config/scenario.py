@@ -18,18 +18,23 @@ from typing import Any
 import yaml
 
 from usv_control.config.nodes import (
+    ACTUATOR_PREFIX,
     ROS_BUILTIN_PARAMETERS,
     ControllerNodeConfig,
     SimulatorConfig,
     SimulatorNodeConfig,
     TrajectoryConfig,
     TrajectoryNodeConfig,
+    actuators_from_values,
+    allocator_settings,
     simulator_param_specs,
     split_build,
     trajectory_param_specs,
 )
 from usv_control.control.controllers import CONTROLLER_NAMES, ControllerConfig, controller_config
+from usv_control.control.controllers.base import AntiWindup
 from usv_control.params import ParamError, build, flatten, param, specs_of
+from usv_sim.actuators import CS2_ACTUATORS, CyberShip2ActuatorParams
 
 __all__ = ["ABLATIONS", "Ablation", "ExperimentConfig", "ReferencePipeline", "Scenario",
            "load_scenario"]
@@ -102,6 +107,15 @@ class Scenario:
     controllers: tuple[str, ...]
     ablations: tuple[str, ...]
     source: Path | None = None
+    #: The simulator's actuator set (``usv_simulator: actuators.*``; used in its actuators
+    #: input mode).
+    simulator_actuators: CyberShip2ActuatorParams = CS2_ACTUATORS
+    #: ``(node settings, weights, actuator set)`` of the ``usv_allocator`` section, or None
+    #: without one (see :func:`usv_control.config.nodes.allocator_settings`).
+    allocator: tuple | None = None
+    #: Anti-windup modes each controller is run with (``usv_experiment.anti_windup``; empty:
+    #: once, with the file's ``usv_controller.anti_windup``).
+    anti_windup_variants: tuple[str, ...] = ()
 
     def controller(self, kind: str, overrides: Mapping[str, Any] | None = None
                    ) -> ControllerConfig:
@@ -143,7 +157,8 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(doc, Mapping):
         raise ParamError(f"{path}: expected a mapping of node sections")
     known = {"usv_simulator", "usv_trajectory", "usv_controller", "usv_experiment",
-             "usv_recorder"}
+             "usv_recorder", "usv_allocator",
+             "usv_study"}  # a study's settings (usv_control.config.study), not a node
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ParamError(f"{path}: unknown section {unknown[0]!r}; valid: "
@@ -153,14 +168,26 @@ def load_scenario(path: str | Path) -> Scenario:
     traj = _section(doc, "usv_trajectory", str(path))
     ctrl = _section(doc, "usv_controller", str(path))
     exp = _section(doc, "usv_experiment", str(path))
+    simulator_actuators = actuators_from_values(sim, where + "usv_simulator.")
+    sim = {k: v for k, v in sim.items() if not k.startswith(ACTUATOR_PREFIX)}
     simulator, simulator_node = split_build(
         sim, (SimulatorConfig, SimulatorNodeConfig), tuple(simulator_param_specs()[:1]),
         where + "usv_simulator.")
+    allocator = (allocator_settings(_section(doc, "usv_allocator", str(path)),
+                                    where + "usv_allocator.")
+                 if "usv_allocator" in doc else None)
     trajectory, trajectory_node = split_build(
         traj, (TrajectoryConfig, TrajectoryNodeConfig), tuple(trajectory_param_specs()[:1]),
         where + "usv_trajectory.")
     controllers = tuple(exp.pop("controllers", CONTROLLER_NAMES))
     ablations = tuple(exp.pop("ablations", ()))
+    variants = exp.pop("anti_windup", ())
+    variants = (variants,) if isinstance(variants, str) else tuple(variants)
+    modes = tuple(m.value for m in AntiWindup)
+    for mode in variants:
+        if mode not in modes:
+            raise ParamError(f"{where}usv_experiment.anti_windup: {mode!r} is not one of "
+                             + ", ".join(modes))
     exp.pop("name", None)
     for kind in controllers:
         if kind not in CONTROLLER_NAMES:
@@ -179,7 +206,9 @@ def load_scenario(path: str | Path) -> Scenario:
     scenario = Scenario(name=path.stem, simulator=simulator, simulator_node=simulator_node,
                         trajectory=trajectory, trajectory_node=trajectory_node,
                         controller_values=law, controller_node=node, experiment=experiment,
-                        controllers=controllers, ablations=ablations, source=path)
+                        controllers=controllers, ablations=ablations, source=path,
+                        simulator_actuators=simulator_actuators, allocator=allocator,
+                        anti_windup_variants=variants)
     # validate the controller section now, so a bad gain fails before any run starts
     controller_config(law, where=where + "usv_controller.")
     for kind in controllers or ("rbf_ftfosmc",):

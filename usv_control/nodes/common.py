@@ -35,7 +35,7 @@ from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError, ParamSpec
 
 __all__ = ["EXECUTOR_ENV", "ParameterSet", "analysis_publisher", "executor_choice", "listened",
-           "make_executor", "run_node"]
+           "make_executor", "publish_status", "run_node"]
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
@@ -329,6 +329,30 @@ def _deliver(node: Node, timeout_s: float) -> None:
         if left <= 0.0:
             return
         pub.wait_for_all_acked(Duration(seconds=left))
+
+
+def publish_status(node: Node, publisher: Any, message: str, level: int,
+                   values: dict[str, str], stamp_s: float) -> None:
+    """Publish one ``DiagnosticStatus`` named after ``node`` on ``/diagnostics``.
+
+    Args:
+        node: The reporting node (its fully qualified name and namespace label the status).
+        publisher: Its ``diagnostic_msgs/DiagnosticArray`` publisher.
+        message: What the node is doing.
+        level: ``DiagnosticStatus.OK``, ``WARN`` or ``ERROR``.
+        values: Key/value pairs, already formatted.
+        stamp_s: Header stamp [s] on the node clock (negative values are clamped to 0).
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from usv_msgs_py.stamps import seconds_to_time
+
+    status = DiagnosticStatus(level=level, name=node.get_fully_qualified_name(),
+                              message=message, hardware_id=node.get_namespace(),
+                              values=[KeyValue(key=k, value=v) for k, v in values.items()])
+    array = DiagnosticArray(status=[status])
+    array.header.stamp = seconds_to_time(max(stamp_s, 0.0))
+    publisher.publish(array)
 
 
 def listened(publisher: Any) -> bool:

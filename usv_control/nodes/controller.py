@@ -33,7 +33,7 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 
@@ -41,7 +41,13 @@ from usv_control.bags.typestore import jazzy_typestore
 from usv_control.config.nodes import ControllerNodeConfig, Trigger, controller_node_param_specs
 from usv_control.control.controllers import controller_config, make_controller
 from usv_control.control.trajectories import SampledReference
-from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
+from usv_control.nodes.common import (
+    ParameterSet,
+    analysis_publisher,
+    listened,
+    publish_status,
+    run_node,
+)
 from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError, build, specs_of
 from usv_msgs_py.cdr import reference_from_path_cdr
@@ -50,13 +56,13 @@ from usv_msgs_py.odometry import state_from_odometry
 from usv_msgs_py.qos import (
     ANALYSIS_QOS,
     COMMAND_PUBLISHER_QOS,
+    COMMAND_QOS,
     DIAGNOSTICS_QOS,
     ODOMETRY_QOS,
     PATH_QOS,
 )
-from usv_msgs_py.stamps import seconds_to_time
 from usv_msgs_py.vector3 import vector3_stamped_from_array
-from usv_msgs_py.wrench import wrench_from_tau, wrench_stamped_from_tau
+from usv_msgs_py.wrench import tau_from_wrench, wrench_from_tau, wrench_stamped_from_tau
 
 __all__ = ["ControllerNode", "main"]
 
@@ -150,7 +156,8 @@ class ControllerNode(ManagedNode):
         self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
                          "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
                          "ended_path": 0, "overruns": 0, "resets": 0,
-                         "non_finite_commands": 0, "paths": 0, "activations": 0}
+                         "non_finite_commands": 0, "paths": 0, "activations": 0,
+                         "achieved_wrenches": 0, "invalid_achieved": 0}
         self._forget_inputs()
         self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
         self._step_cost = 0.0
@@ -221,6 +228,9 @@ class ControllerNode(ManagedNode):
                                      raw=True),
             self.create_subscription(Path, "reference_path", self._intake.submit, PATH_QOS,
                                      raw=True)]
+        if config.achieved_wrench_feedback:  # anti-windup: what the actuators can deliver
+            self._own_subs.append(self.create_subscription(
+                WrenchStamped, "allocator/achieved_wrench", self._on_achieved, COMMAND_QOS))
         self._set_diagnostics_period(config.diagnostics_period_s)
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
         self.get_logger().info(
@@ -307,6 +317,19 @@ class ControllerNode(ManagedNode):
         self._state = (eta, nu, stamp)
         if odometry_trigger:
             self._control(stamp_hint=stamp)
+
+    def _on_achieved(self, msg: WrenchStamped) -> None:
+        """The wrench the allocator could deliver for the last command (body FLU)."""
+        if not self._active or self._law is None:
+            return
+        try:
+            tau = tau_from_wrench(msg.wrench)
+        except InvalidMessage as exc:
+            self.counters["invalid_achieved"] += 1
+            self.get_logger().warn(f"ignoring achieved wrench: {exc}", throttle_duration_sec=2.0)
+            return
+        self._law.feed_achieved(tau)
+        self.counters["achieved_wrenches"] += 1
 
     def _take_path(self, data: bytes) -> None:
         """Intake thread: decode a raw ``nav_msgs/Path``, build and swap in its reference."""
@@ -467,12 +490,7 @@ class ControllerNode(ManagedNode):
         if st is not None:
             values["tracking_error_ned"] = np.array2string(st.error, precision=4)
             values["saturated_axes"] = str(int(np.count_nonzero(st.saturated)))
-        status = DiagnosticStatus(level=level, name=f"{self.get_fully_qualified_name()}",
-                                  message=message, hardware_id=self.get_namespace(),
-                                  values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        array = DiagnosticArray(status=[status])
-        array.header.stamp = seconds_to_time(max(self._now(), 0.0))
-        self._diag_pub.publish(array)
+        publish_status(self, self._diag_pub, message, level, values, self._now())
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -17,6 +17,25 @@ Modes:
 
 Watchdog: when no command arrived for ``watchdog_s`` of wall time the thrust is zeroed (and in
 lockstep time advances at wall-clock pace with zero thrust until commands resume).
+
+Input modes (``input_mode``; docs/actuators.md): ``body_wrench`` (default) applies
+``cmd_wrench`` exactly. ``actuators`` subscribes ``actuator_commands`` instead
+(``sensor_msgs/JointState``, :mod:`usv_msgs_py.joint_state`), runs the actuator servos and
+the CyberShip II force model inside the integration (:class:`usv_sim.actuated.
+ActuatedSimulation`, limits and dynamics from ``actuators.*``) and publishes the servo states
+on ``actuator_states`` (``sensor_msgs/JointState``) with each state; in lockstep an actuator
+command steps the simulation; ``ground_truth/applied_wrench`` is the wrench the actuators
+apply; the watchdog zeros the actuator commands (the servos run down at their rates).
+
+Sensor model (``sensor.enabled``, realtime mode only; docs/sensing.md): the
+:class:`usv_sim.sensors.Sensor` is fed the true state at every integration step, and each
+measurement is published at the first timer tick at or after the time it becomes available,
+stamped with its sample time, its covariance fields the configured noise: on ``odom``
+(``nav_msgs/Odometry``) in odometry mode, on ``pose`` (``geometry_msgs/PoseWithCovarianceStamped``)
+in pose mode, which then publishes no ``odom`` at all. The exact state goes to
+``ground_truth/odom`` (``nav_msgs/Odometry``) with each state instead. Lockstep is refused with
+the sensor on: its clock is the command loop over the exact state (the offline study covers
+sensors in simulated time).
 """
 
 from __future__ import annotations
@@ -25,28 +44,40 @@ import sys
 import time
 
 import numpy as np
-from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
+from geometry_msgs.msg import PoseWithCovarianceStamped, Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 
 from usv_control.config.nodes import (
+    ACTUATOR_PREFIX,
+    SENSOR_PREFIX,
+    InputMode,
     SimMode,
     SimulatorConfig,
     SimulatorNodeConfig,
+    actuators_from_values,
+    sensor_from_values,
+    simulator_actuator_param_specs,
     simulator_param_specs,
+    simulator_sensor_param_specs,
     split_build,
 )
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import ParamError
 from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.joint_state import actuators_from_joint_state, joint_state_from_actuators
 from usv_msgs_py.odometry import odometry_from_state
+from usv_msgs_py.pose_covariance import pose_with_covariance_from_pose
 from usv_msgs_py.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, ODOMETRY_PUBLISHER_QOS
 from usv_msgs_py.stamps import seconds_to_time
 from usv_msgs_py.vector3 import vector3_stamped_from_array
 from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
+from usv_sim.actuated import ActuatedSimulation
 from usv_sim.parameters import parameter_set
+from usv_sim.sensors import Measurement, Sensor, SensorMode
 from usv_sim.simulation import VesselSimulation
 
 __all__ = ["SimulatorNode", "main"]
@@ -57,22 +88,44 @@ class SimulatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__("usv_simulator")
-        self._params = ParameterSet(self, simulator_param_specs())
-        plant, node = split_build(self._params.values, (SimulatorConfig, SimulatorNodeConfig),
+        self._params = ParameterSet(self, simulator_param_specs()
+                                    + simulator_sensor_param_specs()
+                                    + simulator_actuator_param_specs())
+        actuator_params = actuators_from_values(self._params.values, "usv_simulator.")
+        sensor_params = sensor_from_values(self._params.values, "usv_simulator.")
+        plant, node = split_build({k: v for k, v in self._params.values.items()
+                                   if not k.startswith((SENSOR_PREFIX, ACTUATOR_PREFIX))},
+                                  (SimulatorConfig, SimulatorNodeConfig),
                                   tuple(simulator_param_specs()[:1]), "usv_simulator.")
         self.config: SimulatorNodeConfig = node
         self.sim = VesselSimulation(parameter_set(plant.parameter_set), plant.step_s,
                                     plant.disturbance_scale, plant.initial_pose_ned,
                                     plant.initial_velocity)
+        self.actuated = node.input_mode is InputMode.ACTUATORS
+        if self.actuated:  # same hull, driven through the actuator servos and force model
+            self.sim = ActuatedSimulation(self.sim, actuator_params)
         self.period = 1.0 / node.odom_rate_hz
         steps = round(self.period / plant.step_s)
         if steps < 1 or abs(steps * plant.step_s - self.period) > 1e-9 * self.period:
             raise ParamError(f"usv_simulator: 1/odom_rate_hz = {self.period} s must be a "
                              f"multiple of step_s = {plant.step_s} s")
         self.lockstep = node.mode is SimMode.LOCKSTEP
+        if sensor_params is not None and self.lockstep:
+            raise ParamError("usv_simulator: sensor.enabled needs mode realtime (lockstep steps "
+                             "on the exact state; study sensors offline)")
+        self.sensor = Sensor(sensor_params) if sensor_params is not None else None
+        pose_only = sensor_params is not None and sensor_params.mode is SensorMode.POSE
+        # measurements available and not yet published (the initial state's sample, if due)
+        self._measurements: list[Measurement] = (
+            [] if self.sensor is None else self.sensor.sample(0.0, self.sim.eta, self.sim.nu))
         self.owns_clock = node.publish_clock or self.lockstep
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
-        self._odom_pub = self.create_publisher(Odometry, "odom", ODOMETRY_PUBLISHER_QOS)
+        self._odom_pub = (None if pose_only else
+                          self.create_publisher(Odometry, "odom", ODOMETRY_PUBLISHER_QOS))
+        self._pose_pub = (self.create_publisher(PoseWithCovarianceStamped, "pose",
+                                                ODOMETRY_PUBLISHER_QOS) if pose_only else None)
+        self._truth_pub = (analysis_publisher(self, Odometry, "ground_truth/odom", ANALYSIS_QOS)
+                           if self.sensor is not None else None)
         self._fu_pub = analysis_publisher(self, Vector3Stamped, "ground_truth/lumped_uncertainty",
                                              ANALYSIS_QOS)
         self._delta_pub = analysis_publisher(self, WrenchStamped, "ground_truth/disturbance",
@@ -81,7 +134,14 @@ class SimulatorNode(Node):
                                                   ANALYSIS_QOS)
         self._clock_pub = (analysis_publisher(self, ClockMsg, "/clock", CLOCK_QOS)
                            if self.owns_clock else None)
-        self.create_subscription(Wrench, "cmd_wrench", self._on_command, COMMAND_QOS)
+        self._states_pub = None
+        if self.actuated:
+            self._states_pub = self.create_publisher(JointState, "actuator_states",
+                                                     ODOMETRY_PUBLISHER_QOS)
+            self.create_subscription(JointState, "actuator_commands",
+                                     self._on_actuator_command, COMMAND_QOS)
+        else:
+            self.create_subscription(Wrench, "cmd_wrench", self._on_command, COMMAND_QOS)
         self._last_command_wall = None  # wall time [s] of the last valid command
         self._awaiting = False          # lockstep: a state is out, its command not yet in
         self._published_wall = 0.0
@@ -102,7 +162,10 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"{node.mode.value} simulation of CyberShip II ({plant.parameter_set}), "
             f"odometry at {node.odom_rate_hz:g} Hz, step {plant.step_s:g} s, watchdog "
-            f"{node.watchdog_s:g} s{', publishing /clock' if self.owns_clock else ''}")
+            f"{node.watchdog_s:g} s{', publishing /clock' if self.owns_clock else ''}"
+            + ("" if sensor_params is None else
+               f"; sensor: {sensor_params.mode.value} at {sensor_params.rate_hz:g} Hz on "
+               f"{'pose' if pose_only else 'odom'}, exact state on ground_truth/odom"))
         # the first state goes out on the first timer tick (realtime) or once the
         # subscribers are there (lockstep)
 
@@ -125,8 +188,13 @@ class SimulatorNode(Node):
         """
         t = self.stamp()
         sim, cfg = self.sim, self.config
-        self._odom_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
-                                                   cfg.body_frame))
+        if self.sensor is None:
+            self._odom_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
+                                                       cfg.body_frame))
+        else:
+            self._publish_measurements()
+        if self._states_pub is not None:
+            self._states_pub.publish(joint_state_from_actuators(sim.actuators, t))
         if self._clock_pub is not None and listened(self._clock_pub):
             self._clock_pub.publish(ClockMsg(clock=seconds_to_time(t)))
         if round(sim.t / self.period) % cfg.ground_truth_decimation == 0:
@@ -138,6 +206,9 @@ class SimulatorNode(Node):
                                                                 cfg.body_frame))
             if listened(self._applied_pub):
                 self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame))
+            if self._truth_pub is not None and listened(self._truth_pub):
+                self._truth_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
+                                                            cfg.body_frame))
         self._published_wall = self._wall_now()
         self._awaiting = True
         if cfg.progress_period_s > 0.0 and sim.t >= self._next_progress - 1e-9:
@@ -147,6 +218,30 @@ class SimulatorNode(Node):
             self.get_logger().info(f"t = {sim.t:7.2f} s" + (f" of {stop:g} s" if stop else "")
                                    + f" ({sim.t / wall:4.2f}x real time, {self.commands} "
                                    "commands)")
+
+    def _publish_measurements(self) -> None:
+        """Publish the measurements now available, stamped with their sample times."""
+        cfg, start = self.config, self._start_time
+        for m in self._measurements:
+            stamp = m.stamp + start
+            if self._pose_pub is not None:
+                self._pose_pub.publish(pose_with_covariance_from_pose(
+                    m.pose, m.pose_covariance, stamp, cfg.world_frame))
+            else:
+                self._odom_pub.publish(odometry_from_state(
+                    m.pose, m.twist, stamp, cfg.world_frame, cfg.body_frame,
+                    m.pose_covariance, m.twist_covariance))
+        self._measurements = []
+
+    def _advance(self, duration_s: float) -> None:
+        """Integrate ``duration_s``; with the sensor step by step, feeding it every step."""
+        sim, sensor = self.sim, self.sensor
+        if sensor is None:
+            sim.advance(duration_s)
+            return
+        for _ in range(round(duration_s / sim.step_s)):
+            sim.advance(sim.step_s)
+            self._measurements += sensor.sample(sim.t, sim.eta, sim.nu)
 
     def _subscribers_ready(self) -> bool:
         """Lockstep start gate: enough subscribers on odom and on the ground truth."""
@@ -160,7 +255,7 @@ class SimulatorNode(Node):
         stop = self.config.stop_after_s
         if stop > 0.0:
             periods = max(1, min(periods, round((stop - self.sim.t) / self.period)))
-        self.sim.advance(periods * self.period)
+        self._advance(periods * self.period)
         if not self.sim.healthy:
             self.get_logger().fatal(f"simulation diverged at t = {self.sim.t:.3f} s")
             self._finish(code=1)
@@ -181,7 +276,9 @@ class SimulatorNode(Node):
             f"simulation ended at t = {self.sim.t:.3f} s: {self.commands} commands, "
             f"{self.rejected} rejected, {self.watchdog_trips} watchdog trips; "
             f"{wall:.3f} s wall time since the first state, "
-            f"{round(self.sim.t / self.period) / wall:.1f} steps/s")
+            f"{round(self.sim.t / self.period) / wall:.1f} steps/s"
+            + ("" if self.sensor is None else
+               f"; sensor: {self.sensor.samples} samples, {self.sensor.dropped} dropped"))
         raise SystemExit(code)
 
     # ------------------------------------------------------------------- callbacks
@@ -195,9 +292,25 @@ class SimulatorNode(Node):
             self.rejected += 1
             self.get_logger().warn(f"ignoring command: {exc}", throttle_duration_sec=1.0)
             return
+        self._take_command(tau)
+
+    def _on_actuator_command(self, msg: JointState) -> None:
+        if self.done:
+            return
+        try:
+            command, _ = actuators_from_joint_state(msg)
+        except InvalidMessage as exc:
+            self.rejected += 1
+            self.get_logger().warn(f"ignoring actuator command: {exc}",
+                                   throttle_duration_sec=1.0)
+            return
+        self._take_command(command)
+
+    def _take_command(self, command: np.ndarray) -> None:
+        """Hold a valid command (a wrench or actuator values); in lockstep, step with it."""
         self.commands += 1
         self._last_command_wall = self._wall_now()
-        self.sim.set_command(tau)
+        self.sim.set_command(command)
         if self.lockstep and self._awaiting:
             self._awaiting = False
             if self._final:
@@ -209,11 +322,12 @@ class SimulatorNode(Node):
         return last is None or now - last > self.config.watchdog_s
 
     def _zero_thrust(self) -> None:
-        if np.any(self.sim.tau != 0.0):
+        held = self.sim.command if self.actuated else self.sim.tau
+        if np.any(held != 0.0):
             self.watchdog_trips += 1
             self.get_logger().warn(f"no command for {self.config.watchdog_s:g} s: zero "
                                    "thrust", throttle_duration_sec=1.0)
-            self.sim.set_command(np.zeros(3))
+            self.sim.set_command(np.zeros_like(held))
 
     def _realtime_tick(self) -> None:
         """Integrate the periods that elapsed on the wall clock since the last tick.
