@@ -109,6 +109,10 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
     rate = scenario.controller_node.rate_hz
     horizon = max(scenario.trajectory_node.horizon_s, duration + 1.0)
     env = ros_environment(domain, localhost=True, log_dir=log_dir / "ros")
+    # The recorded runs keep the single-threaded executor unless told otherwise: with the
+    # events executor the lockstep pair outruns the recorder on two cores and a bag lost
+    # 944 of 63 001 steps (docs/performance.md); a complete bag matters more than speed here.
+    env.setdefault("USV_EXECUTOR", "single_threaded")
     echo = None
     if progress is not None:
         def echo(line: str) -> None:
