@@ -121,31 +121,20 @@ class GrunwaldLetnikov:
         """Called when the newest slot reached index 0: grow (full) or move back (short)."""
         hist = self._hist
         cap = self._capacity
-        if self.batch_axis:
-            if self.memory is None:
-                new_cap = 2 * cap
-                new = np.zeros((hist.shape[0], new_cap, hist.shape[2]), dtype=FLOAT)
-                new[:, new_cap - cap:] = hist
-                self._set_hist(new)
-                self._pos = new_cap - cap
-                self._grow_weights(cap, new_cap)
-            else:
-                keep = self.memory - 1
-                if keep:
-                    hist[:, cap - keep:] = hist[:, :keep]
-                self._pos = cap - keep
-            return
+        lead = (slice(None),) if self.batch_axis else ()  # the time axis follows the batch
         if self.memory is None:
             new_cap = 2 * cap
-            new = np.zeros((new_cap, *self._shape), dtype=FLOAT)
-            new[new_cap - cap:] = hist
+            shape = list(hist.shape)
+            shape[len(lead)] = new_cap
+            new = np.zeros(shape, dtype=FLOAT)
+            new[(*lead, slice(new_cap - cap, None))] = hist
             self._set_hist(new)
             self._pos = new_cap - cap
             self._grow_weights(cap, new_cap)
         else:
             keep = self.memory - 1
             if keep:
-                hist[cap - keep:] = hist[:keep]
+                hist[(*lead, slice(cap - keep, None))] = hist[(*lead, slice(None, keep))]
             self._pos = cap - keep
 
     def _grow_weights(self, cap: int, new_cap: int) -> None:
