@@ -5,12 +5,21 @@
   rate limits, the closed-loop use), ``rate_limited_saturating`` (the same with requests the
   vessel cannot meet half of the time), ``static`` (random attainable wrenches without rate
   limits, every convex piece tried, from a cold start).
+* ``closed_loop``: the offline single-vessel closed loop of the paper scenario's
+  RBF-FTFOSMC (config/scenarios/paper.yaml: plant, disturbance, reference, gains) at 100 Hz
+  control, once with the body wrench applied exactly (:func:`usv_control.apps.experiment.
+  simulate_run`, i.e. :func:`usv_control.analysis.batch.simulate_batch`) and once through the
+  thrust allocator and the actuator model of config/scenarios/lab_vessel.yaml
+  (:func:`usv_control.analysis.actuated.simulate_actuated`), same duration, alternated within
+  this run (best of ``repeats`` each): both real-time factors, ``slowdown`` (actuated wall
+  time over body-wrench wall time, minus 1) and the per-step cost over the reference.
 * ``reference_workload_us``: the same run's cost of 10 000 numpy 3x3 matrix-vector products,
   so results of different days (the machine's speed varies up to 6x) can be compared as ratios
   (``median_over_reference``).
 
-Target (issue 9): median <= 500 us (5 % of a 100 Hz control period), also on a slow day.
-Run: ``.venv/bin/python bench/bench_allocation.py [--quick]``.
+Targets (issue 9): median <= 500 us (5 % of a 100 Hz control period), also on a slow day; the
+actuated closed loop no more than 30 % slower than the body-wrench one (``slowdown`` <= 0.3).
+Run: ``.venv/bin/python bench/bench_allocation.py [--quick] [--duration S] [--repeats N]``.
 """
 
 from __future__ import annotations
@@ -28,8 +37,14 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from usv_control.analysis.actuated import simulate_actuated  # noqa: E402
+from usv_control.apps.experiment import RunSpec, reference_for, simulate_run  # noqa: E402
+from usv_control.config.scenario import load_scenario  # noqa: E402
 from usv_control.control.allocation import ThrustAllocator  # noqa: E402
 from usv_sim.actuators import CS2_ACTUATORS, CyberShip2Actuators  # noqa: E402
+
+PAPER = ROOT / "config" / "scenarios" / "paper.yaml"
+LAB = ROOT / "config" / "scenarios" / "lab_vessel.yaml"
 
 DT = 0.01
 
@@ -90,10 +105,61 @@ def bench_static(n: int) -> dict:
     return _stats(samples)
 
 
+def bench_closed_loop(duration_s: float, repeats: int, ref_us: float) -> dict:
+    """Real-time factors of the paper's RBF-FTFOSMC at 100 Hz: body wrench vs actuators."""
+    paper, lab = load_scenario(PAPER), load_scenario(LAB)
+    controller = paper.controller("rbf_ftfosmc")
+    sim = paper.simulator
+    reference = reference_for(paper)
+    weights = lab.allocator[1] if lab.allocator is not None else None
+    period = 0.01
+    run = RunSpec("rbf_ftfosmc", "bench", controller, sim)
+
+    def body() -> float:
+        start = time.perf_counter()
+        simulate_run(run, reference, duration_s, period, progress=None)
+        return time.perf_counter() - start
+
+    def actuated() -> float:
+        start = time.perf_counter()
+        _, _, info = simulate_actuated(controller, sim.parameter_set, sim.step_s,
+                                       sim.disturbance_scale, sim.initial_pose_ned,
+                                       sim.initial_velocity, reference, duration_s, period,
+                                       lab.simulator_actuators, weights)
+        if info["diverged_at_s"] is not None:
+            raise RuntimeError(f"actuated run diverged at {info['diverged_at_s']} s")
+        return time.perf_counter() - start
+
+    walls: dict[str, list[float]] = {"body_wrench": [], "actuators": []}
+    for _ in range(repeats):  # alternated: a slow spell of the machine hits both
+        walls["body_wrench"].append(body())
+        walls["actuators"].append(actuated())
+    steps = round(duration_s / period)
+    out: dict = {"controller": "rbf_ftfosmc", "scenario": "paper", "control_rate_hz": 100.0,
+                 "simulator_step_s": sim.step_s, "duration_s": duration_s,
+                 "repeats": repeats}
+    for key, w in walls.items():
+        best = min(w)
+        out[key] = {"wall_time_s_best": round(best, 3),
+                    "wall_time_s_all": [round(x, 3) for x in w],
+                    "real_time_factor": round(duration_s / best, 2),
+                    "step_us": round(best / steps * 1e6, 1),
+                    "step_over_reference": round(best / steps * 1e6 / ref_us, 4)}
+    ratio = min(walls["actuators"]) / min(walls["body_wrench"])
+    out["actuated_over_body_wall_time"] = round(ratio, 3)
+    out["slowdown"] = round(ratio - 1.0, 3)
+    out["target_slowdown"] = 0.3
+    return out
+
+
 def main() -> None:
     """Run the benchmarks and print JSON."""
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--quick", action="store_true", help="fewer samples (smoke test)")
+    parser.add_argument("--duration", type=float, default=None,
+                        help="closed-loop simulated time [s] (default 20, quick 3)")
+    parser.add_argument("--repeats", type=int, default=None,
+                        help="closed-loop runs of each kind (default 3, quick 1)")
     args = parser.parse_args()
     n = 1000 if args.quick else 6000
     ref = reference_workload()
@@ -102,6 +168,8 @@ def main() -> None:
         "rate_limited_saturating": bench_sequence(n, 2.5),
         "static": bench_static(n // 3),
     }
+    loop = bench_closed_loop(args.duration or (3.0 if args.quick else 20.0),
+                             args.repeats or (1 if args.quick else 3), ref)
     for row in result.values():
         row["median_over_reference"] = round(row["median"] / ref, 4)
     report = {
@@ -110,6 +178,7 @@ def main() -> None:
         "reference_workload_us": round(ref, 1),
         "allocation_us": result,
         "target_median_us": 500.0,
+        "closed_loop": loop,
     }
     print(json.dumps(report, indent=2))
 

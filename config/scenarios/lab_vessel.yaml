@@ -4,8 +4,10 @@
 # angles drive the simulator's actuator model (input_mode: actuators); the allocator's achieved
 # wrench is fed back to the controller for anti-windup (docs/actuators.md#anti-windup).
 # `usv experiment config/scenarios/lab_vessel.yaml` runs each controller with each anti-windup
-# mode of usv_experiment.anti_windup. The disturbance needs ~1.5 N m of yaw moment, the
-# actuators give ~0.8 N m: the heading cannot be held (docs/actuators.md#capability).
+# mode of usv_experiment.anti_windup; `usv demo config/scenarios/lab_vessel.yaml` runs the same
+# 12 runs in lockstep over DDS (docs/actuators.md#over-dds-usv-demo). The disturbance needs
+# ~1.5 N m of yaw moment, the actuators give ~0.8 N m: the heading cannot be held
+# (docs/actuators.md#capability).
 # Positions and headings world NED; messages on the wire ENU/FLU (REP-103).
 usv_simulator:
   ros__parameters:

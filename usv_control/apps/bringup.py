@@ -365,6 +365,20 @@ def _has_section(scenario: Path, node: str) -> bool:
     return isinstance(doc, dict) and node in doc
 
 
+def _sensor_on(scenario: Path) -> bool:
+    """True when the file's simulator has its sensor model on (``sensor.enabled: true``)."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(Path(scenario).read_text())
+        params = doc["usv_simulator"]["ros__parameters"]
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return False
+    sensor = params.get("sensor") if isinstance(params, dict) else None
+    flat = params.get("sensor.enabled") if isinstance(params, dict) else None
+    return bool((isinstance(sensor, dict) and sensor.get("enabled") is True) or flat is True)
+
+
 def _lifecycle_command(nodes: Sequence[str], activate: bool) -> list[str]:
     """The ``usv lifecycle`` process that configures (and activates) ``nodes`` in turn."""
     transitions = ["configure", "activate"] if activate else ["configure"]
@@ -379,7 +393,9 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
                 poll_s: float = 0.05, activate: bool = True, simulate: bool = True) -> int:
     """Run simulator, controller, trajectory (and a recorder) until stopped or a node dies.
 
-    The managed nodes (:data:`MANAGED_NODES`) start unconfigured whatever the scenario's
+    ``usv_observer`` runs too when the file has its section and the simulator's sensor model is
+    on (or no simulator runs: a pose-only driver). The managed nodes (:data:`MANAGED_NODES`)
+    start unconfigured whatever the scenario's
     ``autostart`` says; bringup then configures and activates them through their lifecycle
     services (with ``activate`` false it only configures them and says how to activate).
 
@@ -427,8 +443,12 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
             # the allocator's input timeout on simulated time (a stalled loop is no timeout),
             # and the controller's first command only once the armed allocator subscribes
             overrides["usv_allocator"]["use_sim_time"] = "true"
+            # each request at the state it answers (DDS orders no two topics)
+            overrides["usv_allocator"]["lockstep"] = "true"
             gate = overrides["usv_controller"].get("min_command_subscribers", "1")
             overrides["usv_controller"]["min_command_subscribers"] = gate
+    if _has_section(scenario, "usv_observer") and (not simulate or _sensor_on(scenario)):
+        overrides["usv_observer"] = {}  # pose-only measurements in, odom out
     for node in MANAGED_NODES:
         if node in overrides:
             overrides[node]["autostart"] = "false"  # bringup drives the transitions

@@ -173,7 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
                       help="override the scenario's controller list")
     demo.add_argument("--duration", type=float, default=None, help="override duration [s]")
     demo.add_argument("--domain", type=int, default=60,
-                      help="ROS_DOMAIN_ID of the first run; run i uses domain + i")
+                      help="first ROS_DOMAIN_ID: the runs use domain .. domain + parallel - 1, "
+                      "one run per domain at a time")
     demo.add_argument("--ground-truth-decimation", type=int, default=10,
                       help="publish the simulator's ground truth every n-th step")
     demo.add_argument("--diagnostics-decimation", type=int, default=10,

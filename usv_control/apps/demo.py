@@ -9,19 +9,35 @@ controller sends its first command only when the simulator and the recorder subs
 the bag holds the run from its first step. Metrics, figures and the report are then computed
 from the bags alone (:func:`usv_control.bags.runlog.runlog_from_bag`), with the same code as the
 offline experiment.
+
+A scenario with ``input_mode: actuators`` and a ``usv_allocator`` section (the lab vessel,
+docs/actuators.md) runs the offline experiment's plan instead (each controller with each
+anti-windup mode of ``usv_experiment.anti_windup``, named as ``usv experiment`` names them)
+and adds ``usv_allocator`` to each run: the chain controller -> allocator -> simulator in
+lockstep, the allocator answering each request at the state it was computed for (``lockstep``:
+its surge speed and stamp, one control period of rate window, as offline;
+:mod:`usv_control.nodes.allocator`) and on the simulator's clock for its input timeout
+(``use_sim_time``), the controller fed back the achieved wrench and, as the offline loop,
+stepping on a state only once the achieved wrench of its last command is in
+(:mod:`usv_control.nodes.controller`). The bags then also hold ``actuator_commands``,
+``actuator_states`` and ``allocator/achieved_wrench``, from which the report's actuator
+section is computed (:func:`actuator_trace_from_bag`).
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import queue
 import shutil
 import sys
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import numpy as np
 
 from usv_control.analysis.runlog import RunLog
 from usv_control.apps.bringup import (
@@ -32,11 +48,22 @@ from usv_control.apps.bringup import (
     lockstep_overrides,
     ros_environment,
 )
-from usv_control.apps.experiment import write_outputs
+from usv_control.apps.experiment import plan_runs, write_outputs
+from usv_control.bags.reader import read_bag
 from usv_control.bags.runlog import runlog_from_bag
+from usv_control.config.nodes import InputMode
 from usv_control.config.scenario import Scenario, load_scenario
+from usv_control.control.allocation import AllocatorConfig
+from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.joint_state import actuators_from_joint_state
+from usv_msgs_py.stamps import time_to_nanoseconds
+from usv_msgs_py.wrench import tau_from_wrench_stamped
 
-__all__ = ["Cancelled", "DemoSettings", "lockstep_run", "run_demo"]
+__all__ = ["ACTUATOR_TOPICS", "Cancelled", "DemoSettings", "actuated", "actuator_trace_from_bag",
+           "lockstep_run", "run_demo"]
+
+#: What an actuated run records besides :data:`STACK_TOPICS` (relative names).
+ACTUATOR_TOPICS = ("actuator_commands", "actuator_states", "allocator/achieved_wrench")
 
 Progress = Callable[[str], None]
 
@@ -50,7 +77,9 @@ class DemoSettings:
     """Knobs of the DDS runs (not of the control problem).
 
     Attributes:
-        domain: ``ROS_DOMAIN_ID`` of the first run; run ``i`` uses ``domain + i``.
+        domain: First ``ROS_DOMAIN_ID``: the runs use ``domain`` to
+            ``domain + parallel - 1``, each domain for one run at a time (a run takes a free
+            one and gives it back when its nodes have exited).
         ground_truth_decimation: Simulator publishes ``ground_truth/*`` every n-th state.
         diagnostics_decimation: Controller publishes ``controller/*`` vectors every n-th step.
         watchdog_s: Simulator command watchdog [s] (wall time).
@@ -92,11 +121,39 @@ def _tail(text: str, lines: int = 15) -> str:
     return "\n".join("    " + s for s in text.splitlines()[-lines:])
 
 
+def actuated(scenario: Scenario) -> bool:
+    """The scenario drives the actuators through ``usv_allocator`` (the lab vessel)."""
+    return (scenario.simulator_node.input_mode is InputMode.ACTUATORS
+            and scenario.allocator is not None)
+
+
 def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: Path,
                  log_dir: Path, domain: int, settings: DemoSettings = DemoSettings(),
                  progress: Progress | None = _stderr, namespace: str | None = None,
-                 cancel: threading.Event | None = None) -> dict:
+                 cancel: threading.Event | None = None, label: str | None = None,
+                 controller_overrides: Mapping[str, str] | None = None) -> dict:
     """Run one controller in lockstep over DDS and record the bag.
+
+    With an :func:`actuated` scenario ``usv_allocator`` runs too (``lockstep``: each request at
+    its state's stamp and surge speed; its input timeout on the simulator's clock),
+    the controller with ``achieved_wrench_feedback`` (each step waits for the achieved
+    wrench of the last command), the simulator's start gate counts the allocator, and the
+    actuator topics (:data:`ACTUATOR_TOPICS`) are recorded.
+
+    Args:
+        scenario_file: Parameter file every node reads.
+        scenario: The scenario loaded from it (with any duration override).
+        controller: The law (``usv_controller.controller``).
+        bag: Bag folder to record into.
+        log_dir: Node logs.
+        domain: ``ROS_DOMAIN_ID`` of this run.
+        settings: Decimations, watchdog and timeouts.
+        progress: Where progress lines go (None: silent).
+        namespace: Namespace of every node, or None.
+        cancel: Set to stop the run (Ctrl-C of the demo).
+        label: Name in progress lines (default ``controller``).
+        controller_overrides: Extra ``usv_controller`` parameters (e.g. ``anti_windup``),
+            values in YAML syntax.
 
     Returns:
         ``{"wall_time_s", "real_time_factor", "exit_codes"}``.
@@ -117,42 +174,135 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
     if progress is not None:
         def echo(line: str) -> None:
             if line.startswith("[usv_simulator]") or "ERROR" in line or "FATAL" in line:
-                progress(f"  [{controller}] {line.split('] ', 1)[-1]}")
+                progress(f"  [{label or controller}] {line.split('] ', 1)[-1]}")
     common = {"use_sim_time": "false"}  # lockstep runs on odometry stamps, no /clock needed
     params = lockstep_overrides(rate, recorded=True)
     params["usv_trajectory"].update(common, horizon_s=repr(float(horizon)))
     params["usv_controller"].update(
         common, controller=controller,
         diagnostics_decimation=str(settings.diagnostics_decimation))
+    params["usv_controller"].update(controller_overrides or {})
     params["usv_simulator"].update(
         stop_after_s=repr(float(duration)), watchdog_s=repr(settings.watchdog_s),
         ground_truth_decimation=str(settings.ground_truth_decimation),
         progress_period_s=repr(max(duration / 10.0, 0.1)))
+    recorded = STACK_TOPICS
+    stop_first = ["usv_controller", "usv_trajectory"]
+    if actuated(scenario):
+        # the allocator's rate window and input timeout on the simulator's clock: one control
+        # period per request, as offline, and a stalled loop is no input timeout
+        params["usv_allocator"] = {"use_sim_time": "true", "autostart": "true",
+                                   "lockstep": "true"}
+        params["usv_controller"].setdefault("achieved_wrench_feedback", "true")
+        # the first state only once the allocator listens too (it needs the surge speed)
+        params["usv_simulator"]["min_odom_subscribers"] = "3"
+        recorded = STACK_TOPICS + ACTUATOR_TOPICS
+        stop_first.append("usv_allocator")
     nodes = [NodeSpec(node, scenario_file, p, namespace) for node, p in params.items()]
     start = time.perf_counter()
     with ProcessGroup(env, log_dir, echo) as group:
-        topics = "[" + ", ".join(f"'{t}'" for t in STACK_TOPICS) + "]"
+        topics = "[" + ", ".join(f"'{t}'" for t in recorded) + "]"
         group.start(NodeSpec("usv_recorder", overrides={
             "output": str(bag), "topics": topics, **common}, namespace=namespace))
         _wait(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag", group,
               cancel)
+        simulator = [spec for spec in nodes if spec.node == "usv_simulator"]
         for spec in nodes:
-            group.start(spec)
+            if spec.node != "usv_simulator" or not actuated(scenario):
+                group.start(spec)
+        if actuated(scenario):
+            # the allocator's topics are no start gate of any node: the simulator starts only
+            # once the recorder records them, so the bag holds every actuator command
+            ns = "/" + namespace.strip("/") if namespace and namespace.strip("/") else ""
+            wanted = [f"recording {ns}/{t} " for t in ACTUATOR_TOPICS if t != "actuator_states"]
+            _wait(lambda: all(w in group.log_text("usv_recorder") for w in wanted), 60.0,
+                  "the recorder to record the allocator's topics", group, cancel)
+            group.start(simulator[0])
         timeout = duration * settings.timeout_factor + 60.0
         _wait(lambda: group.returncode("usv_simulator") is not None, timeout,
-              f"the simulation of {controller} to finish", group, cancel)
+              f"the simulation of {label or controller} to finish", group, cancel)
         sim_code = group.returncode("usv_simulator")
         if sim_code != 0:
             raise NodeDied(f"usv_simulator exited with code {sim_code}:\n"
                            + _tail(group.log_text("usv_simulator")))
         wall = time.perf_counter() - start
-        codes = group.stop(["usv_controller", "usv_trajectory"])
+        codes = group.stop(stop_first)
         codes.update(group.stop(["usv_recorder"], timeout_s=30.0))
     codes["usv_simulator"] = sim_code
     bad = {n: c for n, c in codes.items() if c != 0}
     if bad:
         raise NodeDied(f"nodes exited with errors {bad}; logs in {log_dir}")
     return {"wall_time_s": wall, "real_time_factor": duration / wall, "exit_codes": codes}
+
+
+def _weighted(e: np.ndarray, w: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.sum(w * e * e, axis=-1))
+
+
+def actuator_trace_from_bag(bag: str | Path, log: RunLog,
+                            allocator: AllocatorConfig | None = None, namespace: str = ""):
+    """The :class:`~usv_control.analysis.actuated.ActuatorTrace` of one run, from its bag.
+
+    Rows are the rows of ``log`` (its run read back by :func:`runlog_from_bag`); each row's
+    actuator command and achieved wrench are the ``actuator_commands`` and
+    ``allocator/achieved_wrench`` stamped with its state's stamp (the allocator's
+    ``lockstep`` pairing), the servo states the ``actuator_states`` of that state. ``feasible``
+    and ``refused`` are judged as :class:`ThrustAllocator` judges them (its weighted error
+    against ``tolerance``, its ``request_limit``); ``applied`` is
+    ``ground_truth/applied_wrench`` where recorded (decimated), else NaN.
+
+    Returns:
+        The trace, or None when some row has no actuator command or achieved wrench of its
+        stamp (the metrics would be of another run).
+    """
+    from usv_control.analysis.actuated import ActuatorTrace
+
+    cfg = allocator or AllocatorConfig()
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    names = {k: f"{ns}/{k}" for k in ("controller/command", *ACTUATOR_TOPICS,
+                                      "ground_truth/applied_wrench")}
+    data = read_bag(bag, topics=set(names.values()))
+
+    def by_stamp(topic: str, read) -> dict[int, np.ndarray]:
+        out: dict[int, np.ndarray] = {}
+        for _, msg in data.get(names[topic], []):
+            try:
+                out.setdefault(time_to_nanoseconds(msg.header.stamp), read(msg))
+            except InvalidMessage:
+                continue
+        return out
+
+    def wrench(msg) -> np.ndarray:
+        return tau_from_wrench_stamped(msg, frame_id=None)[0]
+
+    def joints(msg) -> np.ndarray:
+        return actuators_from_joint_state(msg)[0]
+
+    commanded = sorted(by_stamp("controller/command", wrench))
+    if not commanded:
+        return None
+    rows = commanded[0] + np.round(np.asarray(log.t) * 1e9).astype(np.int64)
+    series = {k: by_stamp(k, joints if k.startswith("actuator") else wrench)
+              for k in ("actuator_commands", "actuator_states", "allocator/achieved_wrench",
+                        "ground_truth/applied_wrench")}
+
+    def column(topic: str, m: int) -> np.ndarray:
+        values = series[topic]
+        return np.array([values.get(int(r), np.full(m, np.nan)) for r in rows], dtype=float)
+
+    commands = column("actuator_commands", 5)
+    achieved = column("allocator/achieved_wrench", 3)
+    if not (np.isfinite(commands).all() and np.isfinite(achieved).all()):
+        return None
+    requested = np.asarray(log.tau, float)
+    w = np.asarray(cfg.error_weights, float)
+    refused = ~np.isfinite(requested).all(axis=1) | (
+        np.max(np.abs(requested), axis=1) > cfg.request_limit)
+    feasible = ~refused & (_weighted(requested - achieved, w)
+                           <= cfg.tolerance * np.maximum(_weighted(requested, w), 1e-3))
+    return ActuatorTrace(np.asarray(log.t, float).copy(), requested.copy(), commands, achieved,
+                         feasible, refused, column("actuator_states", 5),
+                         column("ground_truth/applied_wrench", 3))
 
 
 def run_demo(scenario_file: str | Path, out_dir: str | Path,
@@ -162,7 +312,10 @@ def run_demo(scenario_file: str | Path, out_dir: str | Path,
     """Run every controller of the scenario over DDS, then analyse the bags.
 
     Writes ``<out>/bags/<controller>/`` (rosbag2, MCAP), ``<out>/logs/<controller>/`` (node
-    output), ``metrics.json``, the figures and ``report.md``.
+    output), ``metrics.json``, the figures and ``report.md``. An :func:`actuated` scenario
+    runs the offline experiment's plan (:func:`~usv_control.apps.experiment.plan_runs`: each
+    controller with each anti-windup mode, e.g. ``rbf_ftfosmc+freeze``), one bag per run, and
+    the report gets the actuator section computed from the bags.
 
     Returns:
         The content of ``metrics.json`` plus ``"demo"`` (per-run wall times).
@@ -181,16 +334,32 @@ def run_demo(scenario_file: str | Path, out_dir: str | Path,
             shutil.rmtree(out / sub)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
-    names = list(scenario.controllers)
+    specs = {run.name: run for run in plan_runs(scenario)} if actuated(scenario) else {}
+    names = list(specs) if specs else list(scenario.controllers)
+
+    free: queue.SimpleQueue[int] = queue.SimpleQueue()
+    for j in range(max(1, min(settings.parallel, len(names)))):
+        free.put(settings.domain + j)
 
     def one(i: int) -> dict:
+        domain = free.get()
+        try:
+            return run_one(i, domain)
+        finally:
+            free.put(domain)
+
+    def run_one(i: int, domain: int) -> dict:
         name = names[i]
         bag = out / "bags" / name
+        kind, extra = name, None
+        if specs:
+            kind, extra = specs[name].controller.kind, {"anti_windup": specs[name].anti_windup}
         if progress is not None:
             progress(f"run {i + 1}/{len(names)}: {name} in lockstep over DDS "
-                     f"(ROS_DOMAIN_ID {settings.domain + i}) -> {bag}")
-        info = lockstep_run(scenario_file, scenario, name, bag, out / "logs" / name,
-                            settings.domain + i, settings, progress, cancel=cancel)
+                     f"(ROS_DOMAIN_ID {domain}) -> {bag}")
+        info = lockstep_run(scenario_file, scenario, kind, bag, out / "logs" / name,
+                            domain, settings, progress, cancel=cancel,
+                            label=name, controller_overrides=extra)
         if progress is not None:
             progress(f"  [{name}] {scenario.experiment.duration_s:g} s simulated in "
                      f"{info['wall_time_s']:.1f} s ({info['real_time_factor']:.2f}x real time)")
@@ -208,10 +377,21 @@ def run_demo(scenario_file: str | Path, out_dir: str | Path,
         pool.shutdown(wait=True, cancel_futures=True)
     runs = dict(zip(names, infos))
     logs: list[RunLog] = []
+    traces: dict = {}
     for name, info in runs.items():
+        kind = specs[name].controller.kind if specs else name
         logs.append(runlog_from_bag(out / "bags" / name, name, meta={
-            "controller": name, "description": f"{name} in lockstep over DDS (from its bag)",
+            "controller": kind, "description": f"{name} in lockstep over DDS (from its bag)",
             "wall_time_s": info["wall_time_s"], "real_time_factor": info["real_time_factor"]}))
+        if specs:
+            trace = actuator_trace_from_bag(out / "bags" / name, logs[-1],
+                                            specs[name].allocator)
+            info["actuator_trace_from_bag"] = trace is not None
+            if trace is not None:
+                traces[name] = (trace, specs[name])
+            elif progress is not None:
+                progress(f"  [{name}] WARNING: the bag's actuator commands do not match its "
+                         "states one to one; no actuator metrics for this run")
         expected = round(scenario.experiment.duration_s * scenario.controller_node.rate_hz) + 1
         info["steps_in_bag"] = int(logs[-1].t.size)
         info["steps_expected"] = expected
@@ -219,7 +399,7 @@ def run_demo(scenario_file: str | Path, out_dir: str | Path,
             progress(f"  [{name}] {logs[-1].t.size} of {expected} steps read back from the bag"
                      + ("" if logs[-1].t.size == expected else
                         " (WARNING: the recorder missed some; metrics use what it kept)"))
-    result = write_outputs(scenario, logs, out, progress, plots)
+    result = write_outputs(scenario, logs, out, progress, plots, traces or None)
     total = time.perf_counter() - t0
     result["demo"] = {"total_wall_time_s": total, "runs": runs,
                       "settings": dataclasses.asdict(settings)}

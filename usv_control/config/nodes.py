@@ -173,6 +173,10 @@ class SimulatorNodeConfig:
                                       0, 100)
     min_ground_truth_subscribers: int = param(0, "lockstep: and when every ground_truth/* "
                                               "topic has this many", 0, 100)
+    min_command_publishers: int = param(0, "realtime: start the simulated time only when the "
+                                        "command topic (cmd_wrench or actuator_commands) has "
+                                        "this many publishers and every ground_truth/* topic "
+                                        "min_ground_truth_subscribers subscribers", 0, 100)
     progress_period_s: float = param(10.0, "log progress every this many simulated seconds "
                                      "(0 = never)", 0.0, 1e6)
     input_mode: InputMode = param(InputMode.BODY_WRENCH, "body_wrench (cmd_wrench applied "
@@ -386,6 +390,9 @@ class AllocatorNodeConfig:
     diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
     autostart: bool = param(False, "configure and activate at start (simulation); false on a "
                             "real vessel: commands start only when an operator activates")
+    lockstep: bool = param(False, "lockstep simulation: pair each request with the next new "
+                           "odometry stamp (waiting for it), allocate at its surge speed over "
+                           "the stamp gap and stamp the outputs with it (docs/nodes.md)")
 
 
 def allocator_param_specs() -> list[ParamSpec]:

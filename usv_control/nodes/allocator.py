@@ -11,7 +11,7 @@ All maths is :class:`usv_control.control.allocation.ThrustAllocator`; this node 
 messages and guards the inputs (docs/nodes.md#thrust-allocation-usv_allocator):
 
 * each command moves at most ``rate * max(rate_window_s, time since the last command)`` from
-  the last one (node clock);
+  the last one (node clock; in lockstep the state stamps, see below);
 * a non-finite or absurd request (beyond ``allocation.request_limit``), or one at an absurd
   surge speed, never reaches an actuator: the last safe command is sent again (zero after an
   input timeout or before any), counted as ``refused``; a request that cannot be met is
@@ -22,6 +22,17 @@ messages and guards the inputs (docs/nodes.md#thrust-allocation-usv_allocator):
   timeout in ``timeouts``);
 * the surge speed is the newest valid odometry's (0 before the first; invalid odometry is
   counted and ignored).
+
+Lockstep (``lockstep: true``, set by ``usv demo`` and ``usv bringup --mode lockstep``): DDS
+orders no two topics, so the newest odometry (or ``/clock``) when a request comes need not be
+the state the controller answered (measured: 10 of 301 requests of a lab-vessel run came
+before their state's ``/clock``). Each request is instead paired with the next new
+odometry stamp, in order, and waits for it when it is not in yet (``held_requests``): the
+request of state k is allocated at the surge speed of state k, over the rate window
+``max(rate_window_s, stamp_k - stamp_k-1)`` (whole nanoseconds: one control period exactly),
+and its command and achieved wrench are stamped ``stamp_k``: the offline loop's arithmetic.
+Should more than one new state be waiting (a free-running simulator), the request takes the
+newest and the older ones are dropped (``skipped_states``).
 
 Managed: configure validates the parameters (the actuator limits by the rules of
 :class:`usv_sim.actuators.CyberShip2ActuatorParams`) and builds the publishers; only activate
@@ -34,6 +45,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections import deque
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -88,7 +100,13 @@ class AllocatorNode(ManagedNode):
         self._diag_timer = None
         self._set_diagnostics_period(self._params.values["diagnostics_period_s"])
         self.counters = {"requests": 0, "feasible": 0, "infeasible": 0, "refused": 0,
-                         "timeouts": 0, "commands": 0, "invalid_odometry": 0, "activations": 0}
+                         "timeouts": 0, "commands": 0, "invalid_odometry": 0, "activations": 0,
+                         "held_requests": 0, "skipped_states": 0}
+        self._lockstep = False
+        self._states: deque[tuple[int, float]] = deque()  # lockstep: (stamp ns, u) unanswered
+        self._requests: deque[Wrench] = deque()  # lockstep: requests waiting for their state
+        self._newest_state_ns: int | None = None  # lockstep: newest odometry stamp seen
+        self._answered_ns: int | None = None  # lockstep: stamp of the last state answered
         self._u = 0.0                       # surge speed of the newest valid odometry [m/s]
         self._command = _ZERO5.copy()       # the last command sent (core signs)
         self._last_command_time = 0.0       # node-clock time of that command [s]
@@ -118,6 +136,7 @@ class AllocatorNode(ManagedNode):
         if self._params.problems:
             raise ParamError(next(iter(self._params.problems.values())))
         config, weights, actuators = allocator_settings(self._params.values, "usv_allocator.")
+        self._lockstep = config.lockstep
         self._model = CyberShip2Actuators(actuators)
         self._allocator = ThrustAllocator(self._model, weights)
         self._rates = actuators.rates
@@ -136,7 +155,8 @@ class AllocatorNode(ManagedNode):
             f"configured: input timeout {config.input_timeout_s:g} s, rate window "
             f"{config.rate_window_s:g} s, propellers within [{actuators.n_main_min:.1f}, "
             f"{actuators.n_main_max:.1f}] rad/s, rudders within +-"
-            f"{np.degrees(actuators.delta_max):.1f} deg")
+            f"{np.degrees(actuators.delta_max):.1f} deg"
+            + ("; lockstep: each request at its state's stamp" if self._lockstep else ""))
 
     def _activate(self) -> None:
         now = self._now()
@@ -146,6 +166,9 @@ class AllocatorNode(ManagedNode):
         self._last_request = None
         self._activated_at = now
         self._timed_out = False
+        self._states.clear()
+        self._requests.clear()
+        self._newest_state_ns = self._answered_ns = None
         self._active = True
         self.counters["activations"] += 1
         self._wrench_sub = self.create_subscription(Wrench, "cmd_wrench", self._on_wrench,
@@ -193,6 +216,32 @@ class AllocatorNode(ManagedNode):
             self.get_logger().warn(f"ignoring odometry: {exc}", throttle_duration_sec=2.0)
             return
         self._u = float(nu[0])
+        if not self._lockstep:
+            return
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        newest = self._newest_state_ns
+        if newest is not None and stamp == newest:
+            return  # the same state again (a lockstep simulator re-publishing it)
+        if newest is not None and stamp < newest:  # time went back: a new run, pair afresh
+            self._states.clear()
+            self._answered_ns = None
+        self._newest_state_ns = stamp
+        self._states.append((stamp, self._u))
+        self._serve()
+
+    def _serve(self) -> None:
+        """Lockstep: allocate each waiting request at the state it pairs with, in order."""
+        while self._requests and self._states and self._active:
+            if len(self._states) > 1:  # several new states for one request: the newest
+                self.counters["skipped_states"] += len(self._states) - 1
+                while len(self._states) > 1:
+                    self._states.popleft()
+            stamp, u = self._states.popleft()
+            msg = self._requests.popleft()
+            last, self._answered_ns = self._answered_ns, stamp
+            window = self.config.rate_window_s
+            dt = window if last is None else max((stamp - last) / 1e9, window)
+            self._allocate(msg, u, dt, stamp * 1e-9)
 
     def _on_wrench(self, msg: Wrench) -> None:
         if not self._active:
@@ -200,6 +249,16 @@ class AllocatorNode(ManagedNode):
         now = self._now()
         self.counters["requests"] += 1
         self._last_request = now
+        if self._lockstep:
+            if not self._states:
+                self.counters["held_requests"] += 1
+            self._requests.append(msg)
+            self._serve()
+            return
+        self._allocate(msg, self._u, self._window(now), now)
+
+    def _allocate(self, msg: Wrench, u: float, dt: float, now: float) -> None:
+        """Allocate one request at surge speed ``u`` over ``dt`` [s]; publish, stamped ``now``."""
         if self._timed_out:
             self._timed_out = False
             self.get_logger().info("wrench requests resumed")
@@ -208,8 +267,7 @@ class AllocatorNode(ManagedNode):
         except InvalidMessage:
             tau = _NAN3  # the allocator refuses it (never reaches an actuator)
         start = time.perf_counter()
-        res = self._allocator.allocate(tau, self._u, dt=self._window(now),
-                                       previous=self._command)
+        res = self._allocator.allocate(tau, u, dt=dt, previous=self._command)
         self._cost = time.perf_counter() - start
         self._max_cost = max(self._max_cost, self._cost)
         if res.refused:
@@ -225,7 +283,7 @@ class AllocatorNode(ManagedNode):
         else:
             self.counters["feasible"] += 1
             self._status = ("allocating", DiagnosticStatus.OK)
-        self._publish(res.commands, now, res.achieved)
+        self._publish(res.commands, now, res.achieved, u)
 
     def _window(self, now: float) -> float:
         """Time span [s] the next command may move over: at least one rate window."""
@@ -251,10 +309,10 @@ class AllocatorNode(ManagedNode):
         self._publish(np.clip(0.0, self._command - step, self._command + step), now)
 
     def _publish(self, command: np.ndarray, now: float,
-                 achieved: np.ndarray | None = None) -> None:
+                 achieved: np.ndarray | None = None, u: float | None = None) -> None:
         """Send ``command`` (first: a lockstep vessel waits for it) and its achieved wrench."""
         if achieved is None:
-            achieved = self._model.wrench(command, self._u)
+            achieved = self._model.wrench(command, self._u if u is None else u)
         stamp = max(now, 0.0)
         self._cmd_pub.publish(joint_state_from_actuators(command, stamp))
         self._achieved_pub.publish(wrench_stamped_from_tau(achieved, stamp,

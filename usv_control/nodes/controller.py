@@ -23,6 +23,17 @@ A path that arrives while the previous one is still being taken in replaces it i
 (``superseded_paths``), so a planner publishing faster than the intake never builds a
 backlog. ``/diagnostics`` reports the longest gap between control steps of each window
 (``max_step_gap_ms``) and the cost of the last intake (``path_intake_ms``).
+
+Achieved-wrench feedback (``achieved_wrench_feedback``): each ``allocator/achieved_wrench``
+is fed to the law (:meth:`feed_achieved`) as the wrench the last command produced. With the
+odometry trigger (lockstep) the order matters and DDS gives none across topics: the
+allocator's answer to command k and the simulator's state k+1 (stepped by the allocator's
+actuator command) race. So in lockstep with feedback the node owes one achieved wrench per
+command it sent, and the step for a new state waits until every owed one has come
+(``deferred_steps``): exactly the offline loop, step k, feed achieved k, step k+1. The
+allocator answers every request once (a refused one too), so the wait ends with the answer;
+should it not come within ``input_timeout_s`` of wall time the step runs without it
+(``achieved_timeouts``). Without feedback, or with the timer trigger, nothing waits.
 """
 
 from __future__ import annotations
@@ -36,6 +47,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
 
 from usv_control.bags.typestore import jazzy_typestore
 from usv_control.config.nodes import ControllerNodeConfig, Trigger, controller_node_param_specs
@@ -72,6 +84,8 @@ _READ_AT_CONFIGURE = (_NODE_KEYS | {"controller"}) - {"autostart"}
 _ZERO = np.zeros(3)
 #: Longest wait [s] for the path intake thread when the node is destroyed.
 _INTAKE_JOIN_S = 2.0
+#: Period [s] of the wall-clock check of a step deferred for an achieved wrench.
+_OWED_CHECK_S = 0.05
 
 
 class _LatestWork:
@@ -157,7 +171,11 @@ class ControllerNode(ManagedNode):
                          "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
                          "ended_path": 0, "overruns": 0, "resets": 0,
                          "non_finite_commands": 0, "paths": 0, "activations": 0,
-                         "achieved_wrenches": 0, "invalid_achieved": 0}
+                         "achieved_wrenches": 0, "invalid_achieved": 0,
+                         "deferred_steps": 0, "achieved_timeouts": 0}
+        self._sync_achieved = False  # lockstep with feedback: a step waits for the answer
+        self._achieved_sub = None
+        self._owed_timer = None
         self._forget_inputs()
         self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
         self._step_cost = 0.0
@@ -173,6 +191,12 @@ class ControllerNode(ManagedNode):
         self._last_stamp = None
         self._answered_stamp = None  # odometry trigger: stamp of the last state answered
         self._ready = False  # subscriber start gate passed
+        self._forget_owed()
+
+    def _forget_owed(self) -> None:
+        self._owed = 0  # lockstep feedback: commands sent whose achieved wrench is still due
+        self._deferred: float | None = None  # stamp of the state whose step waits for it
+        self._deferred_wall = 0.0  # time.monotonic() when that step was deferred
 
     def _set_diagnostics_period(self, period_s: float) -> None:
         if self._diag_timer is not None:
@@ -228,18 +252,28 @@ class ControllerNode(ManagedNode):
                                      raw=True),
             self.create_subscription(Path, "reference_path", self._intake.submit, PATH_QOS,
                                      raw=True)]
+        self._achieved_sub = None
+        self._sync_achieved = (config.achieved_wrench_feedback
+                               and config.trigger is Trigger.ODOMETRY)
         if config.achieved_wrench_feedback:  # anti-windup: what the actuators can deliver
-            self._own_subs.append(self.create_subscription(
-                WrenchStamped, "allocator/achieved_wrench", self._on_achieved, COMMAND_QOS))
+            self._achieved_sub = self.create_subscription(
+                WrenchStamped, "allocator/achieved_wrench", self._on_achieved, COMMAND_QOS)
+            self._own_subs.append(self._achieved_sub)
+        if self._sync_achieved:  # wall clock: a stalled loop is what it watches for
+            self._owed_timer = self.create_timer(_OWED_CHECK_S, self._check_owed,
+                                                 clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._set_diagnostics_period(config.diagnostics_period_s)
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
         self.get_logger().info(
             f"configured: {self._law.name} at {config.rate_hz:g} Hz ({config.trigger.value} "
-            f"trigger), input timeout {config.input_timeout_s:g} s")
+            f"trigger), input timeout {config.input_timeout_s:g} s"
+            + ("; each step waits for the achieved wrench of the last command"
+               if self._sync_achieved else ""))
 
     def _activate(self) -> None:
         self._law.reset()  # no stale history from before a deactivation
         self._answered_stamp = None
+        self._forget_owed()
         self._last_step_wall = None
         self._active = True
         self._active_since = self._now()
@@ -264,6 +298,10 @@ class ControllerNode(ManagedNode):
         if self._control_timer is not None:
             self.destroy_timer(self._control_timer)
             self._control_timer = None
+        if self._owed_timer is not None:
+            self.destroy_timer(self._owed_timer)
+            self._owed_timer = None
+        self._sync_achieved, self._achieved_sub = False, None
         for sub in self._own_subs:
             self.destroy_subscription(sub)
         for pub in self._own_pubs:
@@ -316,6 +354,14 @@ class ControllerNode(ManagedNode):
         self._last_stamp = stamp
         self._state = (eta, nu, stamp)
         if odometry_trigger:
+            if self._sync_achieved and self._owed > 0:
+                # the achieved wrench of the last command is still on its way: step on it
+                # once it is in (_on_achieved), as the offline loop feeds it before the next
+                if self._deferred is None:
+                    self.counters["deferred_steps"] += 1
+                    self._deferred_wall = time.monotonic()
+                self._deferred = stamp
+                return
             self._control(stamp_hint=stamp)
 
     def _on_achieved(self, msg: WrenchStamped) -> None:
@@ -330,6 +376,29 @@ class ControllerNode(ManagedNode):
             return
         self._law.feed_achieved(tau)
         self.counters["achieved_wrenches"] += 1
+        if self._sync_achieved:
+            self._owed = max(self._owed - 1, 0)
+            if self._owed == 0:
+                self._run_deferred()
+
+    def _run_deferred(self) -> None:
+        """Take the step that waited for an achieved wrench (lockstep with feedback)."""
+        stamp, self._deferred = self._deferred, None
+        if stamp is not None and self._active:
+            self._control(stamp_hint=stamp)
+
+    def _check_owed(self) -> None:
+        """Wall timer: a step deferred for longer than ``input_timeout_s`` runs without it."""
+        if self._deferred is None or not self._active:
+            return
+        waited = time.monotonic() - self._deferred_wall
+        if waited <= self.config.input_timeout_s:
+            return
+        self.counters["achieved_timeouts"] += 1
+        self.get_logger().warn(f"no achieved wrench for the last command after {waited:.2f} s: "
+                               "stepping without it", throttle_duration_sec=2.0)
+        self._owed = 0
+        self._run_deferred()
 
     def _take_path(self, data: bytes) -> None:
         """Intake thread: decode a raw ``nav_msgs/Path``, build and swap in its reference."""
@@ -393,12 +462,23 @@ class ControllerNode(ManagedNode):
         self._last_step_wall = now
 
     def _subscribers_ready(self) -> bool:
-        """Start gate: enough subscribers on cmd_wrench and on the diagnostics vectors."""
+        """Start gate: enough subscribers on cmd_wrench and on the diagnostics vectors.
+
+        In lockstep with feedback also an achieved-wrench publisher (every step waits for it).
+        """
         cfg = self.config
         if self._cmd_pub.get_subscription_count() < cfg.min_command_subscribers:
             return False
+        if self._sync_achieved and self._achieved_sub.get_publisher_count() < 1:
+            return False
         return all(p.get_subscription_count() >= cfg.min_diagnostics_subscribers
                    for p in (self._stamped_pub, self._err_pub, self._surf_pub, self._est_pub))
+
+    def _publish_command(self, tau: np.ndarray) -> None:
+        """Send ``tau`` on cmd_wrench; in lockstep with feedback its answer is then owed."""
+        if self._sync_achieved:
+            self._owed += 1
+        self._cmd_pub.publish(wrench_from_tau(tau))
 
     def _control(self, stamp_hint: float | None = None) -> None:
         t = stamp_hint if stamp_hint is not None else self._now()
@@ -415,7 +495,7 @@ class ControllerNode(ManagedNode):
                 return  # lockstep start-up: the simulator waits until we are ready
             self.get_logger().warn(f"zero thrust: {problem}", throttle_duration_sec=2.0)
             self.counters["fallback_steps"] += 1
-            self._cmd_pub.publish(wrench_from_tau(_ZERO))
+            self._publish_command(_ZERO)
             self._stepped()
             self._answered_stamp = stamp_hint
             return
@@ -435,7 +515,7 @@ class ControllerNode(ManagedNode):
         else:
             self._status = ("tracking", DiagnosticStatus.OK)
         self.counters["steps"] += 1
-        self._cmd_pub.publish(wrench_from_tau(tau))  # first: the vessel waits for it
+        self._publish_command(tau)  # first: the vessel waits for it
         self._stepped()
         self._answered_stamp = stamp_hint
         if listened(self._stamped_pub):

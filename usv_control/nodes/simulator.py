@@ -135,13 +135,16 @@ class SimulatorNode(Node):
         self._clock_pub = (analysis_publisher(self, ClockMsg, "/clock", CLOCK_QOS)
                            if self.owns_clock else None)
         self._states_pub = None
+        self._actuator_sub = None
         if self.actuated:
             self._states_pub = self.create_publisher(JointState, "actuator_states",
                                                      ODOMETRY_PUBLISHER_QOS)
-            self.create_subscription(JointState, "actuator_commands",
-                                     self._on_actuator_command, COMMAND_QOS)
+            self._actuator_sub = self.create_subscription(
+                JointState, "actuator_commands", self._on_actuator_command, COMMAND_QOS)
+            self._command_sub = self._actuator_sub
         else:
-            self.create_subscription(Wrench, "cmd_wrench", self._on_command, COMMAND_QOS)
+            self._command_sub = self.create_subscription(Wrench, "cmd_wrench",
+                                                         self._on_command, COMMAND_QOS)
         self._last_command_wall = None  # wall time [s] of the last valid command
         self._awaiting = False          # lockstep: a state is out, its command not yet in
         self._published_wall = 0.0
@@ -244,12 +247,45 @@ class SimulatorNode(Node):
             self._measurements += sensor.sample(sim.t, sim.eta, sim.nu)
 
     def _subscribers_ready(self) -> bool:
-        """Lockstep start gate: enough subscribers on odom and on the ground truth."""
+        """Lockstep start gate: enough subscribers on odom and on the ground truth.
+
+        With actuators and a gated odom (``min_odom_subscribers`` > 0) also an
+        ``actuator_commands`` publisher (the allocator, whose first command steps the vessel)
+        and ``min_ground_truth_subscribers`` on ``actuator_states``.
+        """
         cfg = self.config
         if self._odom_pub.get_subscription_count() < cfg.min_odom_subscribers:
             return False
+        gated = [self._fu_pub, self._delta_pub, self._applied_pub]
+        if self._actuator_sub is not None and cfg.min_odom_subscribers > 0:
+            if self._actuator_sub.get_publisher_count() < 1:
+                return False
+            gated.append(self._states_pub)
         return all(p.get_subscription_count() >= cfg.min_ground_truth_subscribers
-                   for p in (self._fu_pub, self._delta_pub, self._applied_pub))
+                   for p in gated)
+
+    def _realtime_ready(self) -> bool:
+        """Realtime start gate (``min_command_publishers``; 0: start at the first tick).
+
+        The command subscription must have that many publishers, the state output (``pose``
+        with the pose-only sensor, else ``odom``) a subscriber and every ground-truth topic
+        ``min_ground_truth_subscribers`` subscribers, so the first states are neither
+        integrated under a zero command nor lost only because discovery has not matched the
+        controller, the observer or the recorder yet.
+        """
+        cfg = self.config
+        if cfg.min_command_publishers == 0:
+            return True
+        if self._command_sub.get_publisher_count() < cfg.min_command_publishers:
+            return False
+        output = self._pose_pub if self._pose_pub is not None else self._odom_pub
+        if output.get_subscription_count() < 1:
+            return False
+        gated = [self._fu_pub, self._delta_pub, self._applied_pub]
+        if self._truth_pub is not None:
+            gated.append(self._truth_pub)
+        return all(p.get_subscription_count() >= cfg.min_ground_truth_subscribers
+                   for p in gated)
 
     def _step(self, periods: int = 1) -> None:
         stop = self.config.stop_after_s
@@ -339,6 +375,8 @@ class SimulatorNode(Node):
         if self.done:
             return
         now = self._wall_now()
+        if self._pace_origin is None and not self._realtime_ready():
+            return  # start gate: time starts once the commander (and recorder) are matched
         if self._pace_origin is None:  # first tick: the initial state, stamped now
             self._pace_origin = now - self.sim.t
             if not self.owns_clock:
