@@ -41,6 +41,7 @@ from usv_control.apps.study.executors import InlineExecutor, LocalExecutor
 from usv_control.config.study import load_fixed_time_study
 from usv_control.control.bounds import total_time_bound
 from usv_control.params import ParamError
+from usv_sim.cybership2 import CyberShip2
 from usv_sim.parameters import parameter_set
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -101,8 +102,6 @@ def test_minimum_time_of_a_hand_computed_case():
     assert a_xy == pytest.approx(math.hypot(0.2, 0.1)) and a_psi == pytest.approx(0.25)
     # CyberShip II (m11 = 25.8, the sway-yaw block couples the yaw moment into sway):
     # |X|/m11 = 0.077519; max |i22 Y + i23 N| = 2 * 0.029971 + 1.5 * 0.011888 = 0.077774
-    from usv_sim.cybership2 import CyberShip2
-
     a_xy, a_psi = max_accelerations(CyberShip2(parameter_set("B_completed")).M,
                                     [2.0, 2.0, 1.5])
     assert a_xy == pytest.approx(math.hypot(2 / 25.8, 0.077774), rel=1e-4)
@@ -237,6 +236,46 @@ def test_unit_times_are_those_of_the_metrics_on_the_logged_runs():
     assert np.isnan(res.diverged_at_s).all()
 
 
+def test_actuated_unit_times_are_those_of_the_metrics_on_its_logged_runs():
+    """An actuated unit runs each start alone through the allocator and the actuator model;
+    its times are metrics.settling_time of that run's log."""
+    import dataclasses
+
+    from usv_control.analysis.actuated import capability, simulate_actuated
+    from usv_sim.actuators import CS2_ACTUATORS
+
+    spec = load_fixed_time_study(STUDY)
+    calm = next(v for v in spec.variants if v.name == "actuators_calm")
+    assert calm.actuated and calm.control_period_s == pytest.approx(0.01)
+    np.testing.assert_allclose(calm.limits, capability(CS2_ACTUATORS), rtol=1e-12)
+    assert calm.limits[2] == pytest.approx(0.81, abs=0.01)  # docs/actuators.md#capability
+    config = calm.controllers["afntsmc"]
+    assert config.common.anti_windup.value == "back_calculation"
+    assert tuple(config.common.saturation) == (12.0, 3.0, 2.0)
+    tiny = dataclasses.replace(calm, starts=3, horizon_s=22.0, chunk=2,
+                               controllers={"afntsmc": config})
+    spec = dataclasses.replace(spec, variants=(spec.primary, tiny), sweep=())
+    units = [u for u in plan_units(spec) if u.group == "actuators_calm"]
+    assert [(u.first, u.size, u.actuated) for u in units] == [(0, 2, True), (2, 1, True)]
+    assert units[0].control_period_s == pytest.approx(0.01)
+    # AFNTSMC from start 2's pose (0.137 m, 0.458 rad) at rest settles at about 17 s here
+    unit = dataclasses.replace(units[1], nu0=np.zeros((1, 3)))
+    res = run_unit(unit)
+    log, _, info = simulate_actuated(config, unit.plant, unit.step_s, 0.0, unit.eta0[0],
+                                     unit.nu0[0], unit.reference, unit.horizon_s, 0.01,
+                                     unit.actuators, unit.allocator)
+    assert info["diverged_at_s"] is None and len(log.t) == 2201
+    e = log.error
+    pos = settling_time(log.t, np.hypot(e[:, 0], e[:, 1]), spec.bands.position_m)
+    hdg = settling_time(log.t, e[:, 2], spec.bands.heading_rad)
+    reach = settling_time(log.t, np.abs(log.surface).max(axis=1), spec.bands.surface)
+    for got, want in ((res.settling_position_s[0], pos), (res.settling_heading_s[0], hdg),
+                      (res.reaching_s[0], reach)):
+        assert got == (math.inf if want is None else want)
+    assert 10.0 < res.settling_s[0] < 22.0  # a finite time was compared
+    assert res.settling_s[0] == max(pos, hdg) and np.isnan(res.diverged_at_s).all()
+
+
 def test_results_depend_on_neither_chunking_nor_executor():
     one = _tiny_spec(3, 3, 0.6)
     three = _tiny_spec(3, 1, 0.6)
@@ -284,6 +323,14 @@ def test_local_processes_gather_in_item_order():
      "usv_study.controllers: 'pid' is not one of"),
     ("    position_error_m: [0.01, 100.0]", "    position_error_m: [10.0, 1.0]",
      "position_error_m: min 10 > max 1"),
+    ("      saturated:\n        starts: 150\n", "      saturated:\n        starts: 150\n"
+     "        control_rate_hz: 100.0\n",
+     "variants.saturated.control_rate_hz: only for a variant with actuators: true"),
+    ("        control_rate_hz: 100.0\n        anti_windup: back_calculation  #",
+     "        control_rate_hz: 300.0\n        anti_windup: back_calculation  #",
+     "variants.actuators_calm.control_rate_hz: the period"),
+    ("        anti_windup: back_calculation  #", "        anti_windup: clamp  #",
+     "variants.actuators_calm.anti_windup"),
     ("      paper:\n        starts: 1000\n", "      paper:\n        starts: 1000\n"
      "        saturation: [2.0, 2.0, 1.5]\n", "must be unsaturated"),
 ])
@@ -320,8 +367,22 @@ def test_the_study_file_resolves_the_paper_setting():
     assert all(p.horizon_s >= 1.25 * p.bound_s["total"] for p in spec.sweep)
     assert spec.reuses_primary(points[("", 1.0)]) and not spec.reuses_primary(surface)
     assert set(names["disturbance_3"].controllers) == {"rbf_ftfosmc", "afntsmc", "nftsmc"}
+    # the actuator variants: the same first starts, 100 Hz, the capability as their limits
+    for name, scale in (("actuators_calm", 0.0), ("actuators", 1.0)):
+        v = names[name]
+        assert v.actuated and v.saturated and v.disturbance_scale == scale
+        assert v.starts <= names["paper"].starts and 1 <= v.chunk <= 10
+        assert v.control_period_s == pytest.approx(0.01) and v.horizon_s > BOUND
+        assert v.limits == v.capability and v.limits[0] > 11.0 and v.limits[2] < 0.82
+        assert v.allocator.error_weights == (1.0, 10.0, 1000.0)
+    assert not names["saturated"].actuated and names["saturated"].limits == (2.0, 2.0, 1.5)
+    assert names["actuators_calm"].starts >= 40
     quick = load_fixed_time_study(STUDY, quick=True)
     assert all(v.starts <= 5 and v.horizon_s <= 5.0 for v in quick.variants)
+    units = plan_units(quick)
+    actuated = [u for u in units if u.actuated]
+    assert {u.group for u in actuated} == {"actuators_calm", "actuators"}
+    assert max(u.size for u in actuated) < max(v.starts for v in quick.variants)  # >1 unit
 
 
 # -------------------------------------------------------------------------- end to end
@@ -346,7 +407,8 @@ def test_quick_study_end_to_end(quick_local):
     out = quick_local
     for name in ("report.md", "results.json", "starts.csv", "run.json",
                  "settling_vs_error.png", "reaching_vs_error.png", "sweep.png",
-                 "histograms.png", "saturation_ratio_saturated.png"):
+                 "histograms.png", "saturation_ratio_saturated.png",
+                 "settling_vs_error_actuators_calm.png", "saturation_ratio_actuators.png"):
         assert (out / name).stat().st_size > 200, name
     stderr = (out / "stderr.txt").read_text()
     units = json.loads((out / "run.json").read_text())["units"]
@@ -358,6 +420,8 @@ def test_quick_study_end_to_end(quick_local):
     claims = " ".join(m.group(1) for m in verdicts)
     assert "fixed-time (rbf_ftfosmc)" in claims and "saturation" in claims
     assert "baselines" in claims and "gain sweep" in claims
+    assert "fixed-time under the real actuators (actuators_calm)" in claims
+    assert "fixed-time under the real actuators (actuators)" in claims
     # the printed verdicts are the report's
     assert [m.group(0) for m in verdicts] == (out / "stdout.txt").read_text().splitlines()
     m = re.search(r"Eq\. 24 bound \(Table 3 gains\): ([\d.]+) s = ([\d.]+) s reaching "
@@ -380,6 +444,22 @@ def test_quick_study_end_to_end(quick_local):
         for cell in cells[6:9]:  # median, p90, worst: a number of seconds or "> horizon"
             assert re.fullmatch(r"(\d+\.\d\d s|> [\d.]+ s|–)", cell.strip()), cell
     assert len(rows) == summary["study"]["runs"]
+    # the actuator variants: every start of the quick plan, minimum time from the capability
+    sat = summary["saturation"]["actuators"]
+    assert sat["actuated"] and sat["limits"][2] == pytest.approx(0.81, abs=0.01)
+    assert sat["disturbance_mean_yaw_n_m"] > sat["limits"][2]
+    assert summary["saturation"]["actuators_calm"]["disturbance_mean_yaw_n_m"] == 0.0
+    quick = load_fixed_time_study(STUDY, quick=True)
+    calm = next(v for v in quick.variants if v.name == "actuators_calm")
+    a_xy, a_psi = max_accelerations(CyberShip2(parameter_set(calm.plant)).M, calm.limits)
+    assert summary["saturation"]["actuators_calm"]["a_xy_m_s2"] == pytest.approx(a_xy)
+    mine = [r for r in rows if r["group"] == "actuators_calm"]
+    assert len(mine) == calm.starts * len(calm.controllers)
+    for r in mine:
+        want = minimum_time_s(max(float(r["position_error_m"]) - 0.01, 0.0),
+                              max(abs(float(r["heading_error_rad"])) - 0.01, 0.0), a_xy, a_psi)
+        assert float(r["minimum_time_s"]) == pytest.approx(float(want), rel=1e-12)
+    assert "thrust allocator and CyberShip II actuator model, 100 Hz control" in report
     for r in rows:
         for key in ("position_error_m", "settling_s", "reaching_s", "diverged_at_s"):
             float(r[key])

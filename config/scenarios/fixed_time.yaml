@@ -1,7 +1,9 @@
 # The fixed-time study (docs/fixed_time.md): usv study fixed-time config/scenarios/fixed_time.yaml
 # Plant, reference, disturbance and gains are those of the paper scenario (paper.yaml, copied
 # below unchanged but for usv_experiment, whose bands define the settling time); the usv_study
-# section holds the Monte Carlo settings. World NED, as in paper.yaml.
+# section holds the Monte Carlo settings. World NED, as in paper.yaml. The usv_allocator section
+# (lab_vessel.yaml's weights) and the CyberShip II actuator set (usv_simulator actuators.*, the
+# defaults of docs/actuators.md) serve only the variants with actuators: true.
 usv_simulator:
   ros__parameters:
     parameter_set: B_completed        # x_g = 0.046 m: docs/paper.md#parameter-sets
@@ -86,6 +88,14 @@ usv_controller:
       n1: 1.6666666666666667
       n2: 0.7777777777777778
 
+usv_allocator:                        # as lab_vessel.yaml (docs/actuators.md#lab-vessel-scenario)
+  ros__parameters:
+    allocation:
+      error_weights: [1.0, 10.0, 1000.0]  # heading first, then sway, then surge
+      effort_weights: [1.0, 1.0, 1.0]
+      smoothing_weight: 1.0
+      effort_weight: 1.0e-6
+
 usv_experiment:
   ros__parameters:
     position_band_m: 0.01             # settling band of ||e_xy|| (as paper.yaml)
@@ -138,6 +148,34 @@ usv_study:
         disturbance_scale: 0.0
         controllers: [rbf_ftfosmc, afntsmc, nftsmc]
         description: "|tau| <= [2 N, 2 N, 1.5 N m], no disturbance (saturation alone)"
+      # The real actuators (docs/actuators.md): each start alone through the thrust allocator
+      # (a QP per step) and the CyberShip II propellers, rudders and bow thruster with their
+      # servo dynamics, at the lab vessel's 100 Hz with its clip [12 N, 3 N, 2 N m] just above
+      # the capability (8.1/11.3 N, 1.37 N, 0.81 N m). About 0.1 s of one core per simulated
+      # second and run (docs/fixed_time.md#cost), so few starts (the first ones of the same
+      # stream) in units of a few, and the two controllers with adaptive memory.
+      actuators_calm:
+        actuators: true
+        starts: 40
+        horizon_s: 40.0
+        control_rate_hz: 100.0
+        anti_windup: back_calculation  # the best mode of docs/actuators.md for RBF and K-hat
+        saturation: [12.0, 3.0, 2.0]
+        disturbance_scale: 0.0
+        chunk: 4
+        controllers: [rbf_ftfosmc, afntsmc]  # NFTSMC misses the 0.01 rad band on these actuators
+        description: "CyberShip II actuators, no disturbance (the actuators alone)"
+      actuators:
+        actuators: true
+        starts: 20
+        horizon_s: 20.0               # > the 15.86 s bound, so a censored run decides
+        control_rate_hz: 100.0
+        anti_windup: back_calculation
+        saturation: [12.0, 3.0, 2.0]
+        disturbance_scale: 1.0
+        chunk: 4
+        controllers: [rbf_ftfosmc, afntsmc]
+        description: "CyberShip II actuators, disturbance x1 (its 1.49 N m mean yaw moment > the 0.81 N m capability)"
     sweep:                            # eq. 24 bound vs worst settling, one gain at a time
       controller: rbf_ftfosmc
       gains: [alpha_r, beta_r, surface]   # surface: alpha_s and beta_s together
@@ -151,3 +189,4 @@ usv_study:
       chunk: 3
       sweep_starts: 2
       sweep_factors: [3.1622776601683795]
+      actuated_chunk: 2               # starts per unit of an actuated variant

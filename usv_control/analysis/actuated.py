@@ -12,14 +12,13 @@ model and the hull over the period. Frames: world NED, body FRD; commands ``(n1,
 from __future__ import annotations
 
 import math
-import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from usv_control.analysis.batch import BatchStep, LogRecorder
+from usv_control.analysis.batch import BatchStep, LogRecorder, StepProgress
 from usv_control.analysis.fixed_time import max_accelerations, minimum_time_s
 from usv_control.analysis.metrics import control_energy, total_variation
 from usv_control.analysis.runlog import RunLog
@@ -120,8 +119,7 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
                           np.full((steps + 1, 3), np.nan))
     active = np.ones((), bool)
     diverged = None
-    wall0 = time.perf_counter()
-    next_report = 0.1
+    meter = StepProgress(progress, steps, name)
     n = 0
     for k in range(steps + 1):
         t = float(times[k])
@@ -151,12 +149,8 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
         if not (vessel.healthy and np.isfinite(vessel.eta).all()):
             diverged = t
             break
-        if progress is not None and k >= next_report * steps:
-            elapsed = time.perf_counter() - wall0
-            progress(f"  [{name}] {100 * k / steps:3.0f} %  t = {t:6.1f} s  "
-                     f"({t / max(elapsed, 1e-9):5.1f}x real time)")
-            next_report += 0.1
-    wall = time.perf_counter() - wall0
+        meter(k, t)
+    wall = meter.elapsed()
     log = recorder.log(name, {"controller": law.name})
     return log, trace.cut(n), {"diverged_at_s": diverged, "wall_time_s": wall}
 

@@ -31,7 +31,8 @@ from usv_sim.cybership2 import CyberShip2
 from usv_sim.parameters import CyberShip2Params
 from usv_sim.simulation import VesselSimulation, healthy_rows
 
-__all__ = ["BatchResult", "BatchStep", "LogRecorder", "Recorder", "run_batch", "simulate_batch"]
+__all__ = ["BatchResult", "BatchStep", "LogRecorder", "Recorder", "StepProgress", "run_batch",
+           "simulate_batch"]
 
 Progress = Callable[[str], None]
 
@@ -107,6 +108,34 @@ class BatchResult:
     meta: dict = field(default_factory=dict)
 
 
+class StepProgress:
+    """A one-line status every 10 % of a run's control steps, and the run's wall clock.
+
+    Args:
+        progress: Where the lines go (None: silent; the wall clock still runs).
+        steps: Control steps of the run.
+        label: Name in the lines.
+    """
+
+    def __init__(self, progress: Progress | None, steps: int, label: str) -> None:
+        self.progress, self.steps, self.label = progress, steps, label
+        self.start = time.perf_counter()
+        self._next = 0.1
+
+    def elapsed(self) -> float:
+        """Wall time since the start [s]."""
+        return time.perf_counter() - self.start
+
+    def __call__(self, k: int, t: float, extra: Callable[[], str] | None = None) -> None:
+        """Report step ``k`` at simulated time ``t`` if it crosses the next 10 % mark."""
+        if self.progress is None or k < self._next * self.steps:
+            return
+        rate = t / max(self.elapsed(), 1e-9)
+        self.progress(f"  [{self.label}] {100 * k / self.steps:3.0f} %  t = {t:6.1f} s  "
+                      f"({rate:5.1f}x real time{'' if extra is None else ', ' + extra()})")
+        self._next += 0.1
+
+
 def run_batch(controller: TrackingController, vessels: VesselSimulation, reference: Reference,
               duration_s: float, control_period_s: float,
               recorders: Sequence[Recorder] = (), progress: Progress | None = None,
@@ -139,8 +168,7 @@ def run_batch(controller: TrackingController, vessels: VesselSimulation, referen
     diverged_at = np.full(vessels.eta.shape[:-1], np.nan)
     frozen_eta = frozen_nu = None
     zero = np.zeros(vessels.eta.shape)
-    wall0 = time.perf_counter()
-    next_report = 0.1
+    meter = StepProgress(progress, steps, label)
     k = 0
     with np.errstate(**({} if single else {"all": "ignore"})):
         for k in range(steps + 1):
@@ -171,11 +199,7 @@ def run_batch(controller: TrackingController, vessels: VesselSimulation, referen
                 if not (vessels.healthy and _finite(vessels.eta)):
                     diverged_at[()] = t
                     break
-                if progress is not None and k >= next_report * steps:
-                    elapsed = time.perf_counter() - wall0
-                    progress(f"  [{label}] {100 * k / steps:3.0f} %  t = {t:6.1f} s  "
-                             f"({t / max(elapsed, 1e-9):5.1f}x real time)")
-                    next_report += 0.1
+                meter(k, t)
                 continue
             finite = np.isfinite(tau).all(axis=-1)
             if not finite.all():  # a non-finite command: diverged now, command zero
@@ -203,14 +227,9 @@ def run_batch(controller: TrackingController, vessels: VesselSimulation, referen
                 held = ~active[..., None]
                 np.copyto(vessels.eta, frozen_eta, where=held)
                 np.copyto(vessels.nu, frozen_nu, where=held)
-            if progress is not None and k >= next_report * steps:
-                elapsed = time.perf_counter() - wall0
-                lost = int(np.count_nonzero(~active))
-                progress(f"  [{label}] {100 * k / steps:3.0f} %  t = {t:6.1f} s  "
-                         f"({t / max(elapsed, 1e-9):5.1f}x real time, {count} vessels, "
-                         f"{lost} diverged)")
-                next_report += 0.1
-    wall = time.perf_counter() - wall0
+            meter(k, t, lambda a=active: f"{count} vessels, "
+                  f"{int(np.count_nonzero(~a))} diverged")
+    wall = meter.elapsed()
     t_end = k * control_period_s
     if single:
         at = None if np.isnan(diverged_at) else float(diverged_at)

@@ -11,6 +11,10 @@ line, the executor, the progress lines and the files.
   most ``chunk`` vessels, each carrying its own slice of the starts; :func:`run_unit` simulates
   one unit as a batch (:func:`usv_control.analysis.batch.simulate_batch`) and returns a
   :class:`UnitResult`. Units are independent and pure, so any executor gives the same numbers.
+* A variant with ``actuated`` runs each start alone through the thrust allocator and the
+  CyberShip II actuator model (:func:`usv_control.analysis.actuated.simulate_actuated`, a QP
+  per control step, so no batch); its units hold a few starts each, so that every worker is
+  used, and its settling times are measured from the logged run by the same rule.
 * :func:`collect` joins the unit results per group, :func:`summarize_times` and
   :func:`per_decade` reduce them, and the ``*_verdict`` functions turn them into verdicts.
 
@@ -32,9 +36,11 @@ import numpy as np
 
 from usv_control.analysis.batch import BatchStep, simulate_batch
 from usv_control.analysis.report import NOT_SUPPORTED, NOT_TESTABLE, PARTLY, SUPPORTED
+from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.bounds import reaching_time_bound, total_time_bound
 from usv_control.control.controllers import ControllerConfig
 from usv_control.control.trajectories import Reference
+from usv_sim.actuators import CyberShip2ActuatorParams
 from usv_sim.cybership2 import CyberShip2
 from usv_sim.parameters import parameter_set
 
@@ -53,6 +59,10 @@ __all__ = [
 #: submission only, never for a number of the study).
 STEP_COST_S = 2.1e-4
 VESSEL_COST_S = {"rbf_ftfosmc": 2.1e-6, "ftfosmc": 1.9e-6, "afntsmc": 0.6e-6, "nftsmc": 0.55e-6}
+#: Wall time of one actuated run per control step: ``ACTUATED_STEP_COST_S`` (law, allocator
+#: QP) plus ``ACTUATED_SUBSTEP_COST_S`` per plant step within it [s] (idle core; ETA only).
+ACTUATED_STEP_COST_S = 4.5e-4
+ACTUATED_SUBSTEP_COST_S = 5.5e-5
 
 
 # ---------------------------------------------------------------------------------------------
@@ -213,6 +223,10 @@ class WorkUnit:
         control_period_s, step_s: Control period and RK4 step [s].
         bands: Settling and reaching bands.
         exact: Batch arithmetic (see :func:`usv_control.control.controllers.make_controller`).
+        actuators: The simulated actuator set of an actuated unit (None: the controller's
+            wrench acts on the hull, as a batch).
+        allocator: Allocation weights of an actuated unit.
+        allocator_actuators: The actuator set the allocator believes in (None: ``actuators``).
     """
 
     group: str
@@ -230,11 +244,19 @@ class WorkUnit:
     step_s: float
     bands: Bands
     exact: bool = False
+    actuators: CyberShip2ActuatorParams | None = None
+    allocator: AllocatorConfig | None = None
+    allocator_actuators: CyberShip2ActuatorParams | None = None
 
     @property
     def size(self) -> int:
         """Number of runs."""
         return int(self.eta0.shape[0])
+
+    @property
+    def actuated(self) -> bool:
+        """Runs through the allocator and the actuator model (one start at a time)."""
+        return self.actuators is not None
 
     @property
     def label(self) -> str:
@@ -245,6 +267,9 @@ class WorkUnit:
 def unit_cost(unit: WorkUnit) -> float:
     """Estimated wall time of the unit on one idle core [s]."""
     steps = unit.horizon_s / unit.control_period_s
+    if unit.actuated:
+        substeps = unit.control_period_s / unit.step_s
+        return steps * unit.size * (ACTUATED_STEP_COST_S + substeps * ACTUATED_SUBSTEP_COST_S)
     return steps * (STEP_COST_S + unit.size * VESSEL_COST_S.get(unit.kind, 2e-6))
 
 
@@ -317,6 +342,8 @@ def run_unit(unit: WorkUnit) -> UnitResult:
     sample outside the band (``0`` if never outside, ``+inf`` if outside at the horizon), the
     definition of :func:`usv_control.analysis.metrics.settling_time` on the control grid.
     """
+    if unit.actuated:
+        return _run_actuated_unit(unit)
     n = unit.size
     recorder = _LastExit(n, unit.bands)
     start = time.perf_counter()
@@ -337,6 +364,48 @@ def run_unit(unit: WorkUnit) -> UnitResult:
                       diverged_at_s=diverged_at, wall_time_s=wall)
 
 
+def _last_outside(outside: np.ndarray) -> int:
+    """Index of the last ``True`` of a per-step flag series (-1: none)."""
+    idx = np.flatnonzero(outside)
+    return int(idx[-1]) if idx.size else -1
+
+
+def _run_actuated_unit(unit: WorkUnit) -> UnitResult:
+    """:func:`run_unit` of an actuated unit: each start alone through :func:`simulate_actuated`.
+
+    The settling and reaching times are taken from the logged control steps with the rule of
+    :class:`_LastExit` (a sample counts as outside unless it is inside its band, so NaN is
+    outside); a run is diverged at the time :func:`simulate_actuated` reports (non-finite
+    command or state, or an unhealthy hull).
+    """
+    from usv_control.analysis.actuated import simulate_actuated  # imports this module
+
+    n = unit.size
+    b = unit.bands
+    last = np.full((3, n), -1, dtype=np.int64)  # position, heading, surface
+    diverged_at = np.full(n, np.nan)
+    steps = int(round(unit.horizon_s / unit.control_period_s))
+    start = time.perf_counter()
+    for i in range(n):
+        log, _, info = simulate_actuated(
+            unit.controller, unit.plant, unit.step_s, unit.disturbance_scale, unit.eta0[i],
+            unit.nu0[i], unit.reference, unit.horizon_s, unit.control_period_s,
+            unit.actuators, unit.allocator, allocator_actuators=unit.allocator_actuators)
+        e, s = log.error, log.surface
+        last[0, i] = _last_outside(~(np.hypot(e[:, 0], e[:, 1]) <= b.position_m))
+        last[1, i] = _last_outside(~(np.abs(e[:, 2]) <= b.heading_rad))
+        last[2, i] = _last_outside(~(np.abs(s).max(axis=1) <= b.surface))
+        if info["diverged_at_s"] is not None:
+            diverged_at[i] = float(info["diverged_at_s"])
+    wall = time.perf_counter() - start
+    diverged = np.isfinite(diverged_at)
+    period = unit.control_period_s
+    pos, hdg, reach = (_times(last[j], steps, period, diverged) for j in range(3))
+    return UnitResult(index=unit.index, first=unit.first, settling_s=np.maximum(pos, hdg),
+                      settling_position_s=pos, settling_heading_s=hdg, reaching_s=reach,
+                      diverged_at_s=diverged_at, wall_time_s=wall)
+
+
 # ---------------------------------------------------------------------------------------------
 # the study
 
@@ -354,6 +423,18 @@ class Variant:
         starts: Number of starts per controller.
         horizon_s: Simulated time [s].
         saturation: The controllers' limits ``[N, N, N m]`` (0: unlimited).
+        actuators: The simulated actuator set (None: the controllers' wrench acts on the
+            hull). With it every start runs alone through the thrust allocator and the actuator
+            model (:func:`usv_control.analysis.actuated.simulate_actuated`).
+        allocator: Allocation weights (actuated variants).
+        allocator_actuators: The actuator set the allocator believes in (None: ``actuators``).
+        capability: Per-axis capability ``[|X|, |Y|, |N|]`` of ``actuators`` at rest [N, N,
+            N m] (:func:`usv_control.analysis.actuated.capability`): the limits of the minimum
+            time of an actuated variant.
+        control_period_s: The variant's control (and allocation) period [s] (0: the study's).
+        chunk: Starts per work unit (0: the study's ``chunk``).
+        anti_windup: The controllers' anti-windup mode (as set in ``controllers``; for the
+            report).
     """
 
     name: str
@@ -364,11 +445,31 @@ class Variant:
     starts: int
     horizon_s: float
     saturation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    actuators: CyberShip2ActuatorParams | None = None
+    allocator: AllocatorConfig | None = None
+    allocator_actuators: CyberShip2ActuatorParams | None = None
+    capability: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    control_period_s: float = 0.0
+    chunk: int = 0
+    anti_windup: str = "none"
+
+    @property
+    def actuated(self) -> bool:
+        """Runs through the allocator and the actuator model."""
+        return self.actuators is not None
 
     @property
     def saturated(self) -> bool:
-        """All three axes limited."""
-        return all(v > 0.0 for v in self.saturation)
+        """Force-limited: all three axes clipped, or driven by the actuator model."""
+        return self.actuated or all(v > 0.0 for v in self.saturation)
+
+    @property
+    def limits(self) -> tuple[float, float, float]:
+        """Force limits of the minimum time ``[N, N, N m]``.
+
+        The capability if actuated, else the saturation.
+        """
+        return tuple(self.capability) if self.actuated else tuple(self.saturation)
 
 
 @dataclass(frozen=True)
@@ -487,15 +588,24 @@ def plan_units(spec: StudySpec) -> list[WorkUnit]:
         raise ValueError(f"chunk must be >= 1, got {spec.chunk}")
     groups = spec.groups()
     starts = spec.starts(max((g[5] for g in groups), default=0))
+    variants = {v.name: v for v in spec.variants}
     units: list[WorkUnit] = []
     for group, kind, config, plant, scale, n, horizon in groups:
-        for first in range(0, n, spec.chunk):
-            part = starts.slice(first, min(first + spec.chunk, n))
+        v = variants.get(group)
+        chunk = (v.chunk if v is not None and v.chunk else spec.chunk)
+        period = (v.control_period_s if v is not None and v.control_period_s
+                  else spec.control_period_s)
+        extra = ({"actuators": v.actuators, "allocator": v.allocator,
+                  "allocator_actuators": v.allocator_actuators}
+                 if v is not None and v.actuated else {})
+        for first in range(0, n, chunk):
+            part = starts.slice(first, min(first + chunk, n))
             units.append(WorkUnit(group=group, kind=kind, index=len(units), first=first,
                                   controller=config, plant=plant, disturbance_scale=scale,
                                   eta0=part.eta0, nu0=part.nu0, reference=spec.reference,
-                                  horizon_s=horizon, control_period_s=spec.control_period_s,
-                                  step_s=spec.step_s, bands=spec.bands, exact=spec.exact))
+                                  horizon_s=horizon, control_period_s=period,
+                                  step_s=spec.step_s, bands=spec.bands, exact=spec.exact,
+                                  **extra))
     return units
 
 
@@ -868,8 +978,9 @@ def scaling_verdict(slopes: Mapping[str, tuple[float, int]],
 
 def saturation_verdict(variant: str, combined: Mapping[str, TimeSummary],
                        position: Mapping[str, TimeSummary], ratio: Mapping[str, np.ndarray],
-                       bound_s: float, critical_error_m: float) -> Verdict:
-    """What saturation does to the fixed-time property.
+                       bound_s: float, critical_error_m: float, what: str = "saturation",
+                       notes: Sequence[str] = ()) -> Verdict:
+    """What saturation (or the actuator model) does to the fixed-time property.
 
     Args:
         variant: Name of the saturated variant.
@@ -878,15 +989,18 @@ def saturation_verdict(variant: str, combined: Mapping[str, TimeSummary],
         ratio: Per controller, position settling time over the minimum time of the settled runs.
         bound_s: Eq. 24 bound [s].
         critical_error_m: Initial error beyond which the minimum time alone exceeds the bound.
+        what: What limits the forces, for the claim (``saturation``, ``the real actuators``).
+        notes: Extra statements placed after the minimum-time one (e.g. capability against
+            the disturbance).
 
     SUPPORTED ("the property survives") only if every controller settles every start within the
     bound; PARTLY SUPPORTED if some controller does; NOT SUPPORTED otherwise.
     """
-    claim = f"fixed-time under saturation ({variant})"
+    claim = f"fixed-time under {what} ({variant})"
     ok = [k for k, s in combined.items()
           if s.runs and not s.diverged and not s.censored and s.above == 0]
     parts = [f"the bang-bang minimum time alone exceeds {bound_s:.2f} s from "
-             f"{critical_error_m:.3g} m on, so no law can keep the bound there"]
+             f"{critical_error_m:.3g} m on, so no law can keep the bound there", *notes]
     for kind, s in combined.items():
         p = position[kind]
         r = ratio.get(kind, np.zeros(0))
@@ -968,7 +1082,8 @@ def group_minimum_time_s(group: GroupResult, bands: Bands, saturation: Sequence[
 
     The distance is the initial planar error less the position band, the rotation the initial
     heading error less the heading band; the accelerations are those of ``plant``'s inertia
-    under ``saturation`` (:func:`plant_accelerations`).
+    under ``saturation`` (:func:`plant_accelerations`; for an actuated variant its
+    :attr:`Variant.limits`, the per-axis capability).
     """
     a_xy, a_psi = plant_accelerations(plant, saturation)
     distance = np.maximum(group.starts.position_error_m - bands.position_m, 0.0)

@@ -235,7 +235,8 @@ def plot_study(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]],
 
     ``settling_vs_error.png`` (primary variant), ``settling_vs_error_<variant>.png`` (the
     others), ``reaching_vs_error.png``, ``sweep.png`` (with a sweep), ``histograms.png`` and
-    ``saturation_ratio_<variant>.png`` (saturated variants).
+    ``saturation_ratio_<variant>.png`` (saturated and actuated variants; the minimum time of
+    an actuated one uses the actuators' capability).
     """
     out_dir = Path(out_dir)
     bound = summary["bound_s"]["total"]
@@ -266,10 +267,13 @@ def plot_study(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]],
     for v in spec.variants:
         if not v.saturated or v.name not in groups:
             continue
-        tmin = {kind: group_minimum_time_s(g, spec.bands, v.saturation, v.plant)
+        tmin = {kind: group_minimum_time_s(g, spec.bands, v.limits, v.plant)
                 for kind, g in groups[v.name].items()}
         name = f"saturation_ratio_{v.name}.png"
+        limits = "actuator capability" if v.actuated else "saturation"
         plot_saturation_ratio(groups[v.name], tmin, out_dir / name,
-                              f"{v.name}: settling over the bang-bang minimum time")
+                              f"{v.name}: settling over the bang-bang minimum time\n"
+                              f"({limits} [" + ", ".join(f"{x:.3g}" for x in v.limits)
+                              + "] N, N, N m)")
         names.append(name)
     return names

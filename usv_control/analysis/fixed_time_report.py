@@ -34,6 +34,7 @@ from usv_control.analysis.fixed_time import (
 )
 from usv_control.analysis.metrics import to_jsonable
 from usv_control.control.bounds import total_time_bound
+from usv_sim.disturbance import PaperDisturbance
 from usv_sim.simulation import MAX_SPEED
 
 __all__ = ["STARTS_COLUMNS", "evaluate", "report_markdown", "starts_rows"]
@@ -102,7 +103,7 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
             row["slope_settling_s_per_decade"] = slope_per_decade(g.settling_s, d0)[0]
             row["slope_position_s_per_decade"] = slope_per_decade(g.settling_position_s, d0)[0]
             if v.saturated:
-                tmin = _minimum_times(spec, g, v.saturation, v.plant)
+                tmin = _minimum_times(spec, g, v.limits, v.plant)
                 ratio = g.settling_position_s / tmin
                 finite = ratio[np.isfinite(ratio)]
                 row["minimum_time_ratio"] = {
@@ -133,18 +134,39 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
     for v in spec.variants:
         if not v.saturated or v.name not in kept:
             continue
-        a_xy, a_psi = plant_accelerations(v.plant, v.saturation)
+        a_xy, a_psi = plant_accelerations(v.plant, v.limits)
         critical = a_xy * bound_s**2 / 4.0  # 2 sqrt(d / a) = bound
         ratios = {}
         for kind, g in groups[v.name].items():
-            ratios[kind] = g.settling_position_s / _minimum_times(spec, g, v.saturation,
-                                                                  v.plant)
+            ratios[kind] = g.settling_position_s / _minimum_times(spec, g, v.limits, v.plant)
+        mean_yaw, peak_yaw = _disturbance_yaw(v.disturbance_scale, v.horizon_s)
         saturation[v.name] = {"a_xy_m_s2": a_xy, "a_psi_rad_s2": a_psi,
                               "critical_error_m": critical,
-                              "disturbance_scale": v.disturbance_scale}
+                              "disturbance_scale": v.disturbance_scale,
+                              "actuated": v.actuated, "limits": list(v.limits),
+                              "disturbance_mean_yaw_n_m": mean_yaw,
+                              "disturbance_peak_yaw_n_m": peak_yaw}
+        notes: list[str] = []
+        if v.actuated:
+            cap = v.limits
+            notes.append(
+                f"through the allocator and the CyberShip II actuators at "
+                f"{1.0 / v.control_period_s:g} Hz (anti-windup {v.anti_windup}), whose "
+                f"capability at rest is |X| <= {cap[0]:.3g} N, |Y| <= {cap[1]:.3g} N, "
+                f"|N| <= {cap[2]:.3g} N m (each axis alone)")
+            if v.disturbance_scale > 0:
+                verb = "exceeds" if mean_yaw > cap[2] else "is below"
+                notes.append(f"the disturbance's yaw moment (x{v.disturbance_scale:g}: mean "
+                             f"{mean_yaw:.3g} N m, peak {peak_yaw:.3g} N m) {verb} the "
+                             f"{cap[2]:.3g} N m the actuators can give"
+                             + (", so the heading cannot be held from any start"
+                                if mean_yaw > cap[2] else ""))
+            else:
+                notes.append("no disturbance: only the actuators' limits and dynamics")
         verdicts.append(saturation_verdict(
             v.name, {k: s["settling"] for k, s in kept[v.name].items()},
-            {k: s["position"] for k, s in kept[v.name].items()}, ratios, bound_s, critical))
+            {k: s["position"] for k, s in kept[v.name].items()}, ratios, bound_s, critical,
+            what="the real actuators" if v.actuated else "saturation", notes=notes))
     sweep_rows = []
     for p in spec.sweep:
         g = groups.get(p.name, {}).get(spec.sweep_kind)
@@ -179,6 +201,9 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
                       "horizon_s": v.horizon_s, "plant": v.plant,
                       "disturbance_scale": v.disturbance_scale,
                       "saturation": list(v.saturation),
+                      "actuated": v.actuated,
+                      "control_period_s": v.control_period_s or spec.control_period_s,
+                      "anti_windup": v.anti_windup, "limits": list(v.limits),
                       "controllers": list(v.controllers)} for v in spec.variants],
         "sweep": {"controller": spec.sweep_kind, "starts": spec.sweep_starts,
                   "horizon_s": spec.sweep_horizon_s,
@@ -190,6 +215,14 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
         "groups": out_groups, "sweep": sweep_rows, "saturation": saturation,
         "verdicts": [dataclasses.asdict(v) for v in verdicts],
         "verdicts_markdown": [v.markdown() for v in verdicts]})
+
+
+def _disturbance_yaw(scale: float, horizon_s: float) -> tuple[float, float]:
+    """Mean and peak of the eq. 48 yaw moment over ``[0, horizon_s]`` at ``scale`` [N m]."""
+    d = PaperDisturbance(scale)
+    t = np.linspace(0.0, horizon_s, max(2, int(horizon_s * 100) + 1))
+    n = np.array([d.components(float(x))[2] for x in t])
+    return float(np.mean(n)), float(np.max(np.abs(n)))
 
 
 def _summary_json(s: TimeSummary) -> dict[str, Any]:
@@ -221,7 +254,7 @@ def starts_rows(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]
     for group, kinds in groups.items():
         for kind, g in kinds.items():
             v = saturated.get(group)
-            tmin = (_minimum_times(spec, g, v.saturation, v.plant) if v is not None
+            tmin = (_minimum_times(spec, g, v.limits, v.plant) if v is not None
                     else np.full(len(g.settling_s), np.nan))
             st = g.starts
             for i in range(len(g.settling_s)):
@@ -291,9 +324,17 @@ def report_markdown(summary: Mapping[str, Any], figures: Sequence[str] = (),
                 f"| {p['median_text']} / {p['worst_text']} | {h['worst_text']} | "
                 f"{re_['median_text']} / {re_['worst_text']} | "
                 f"{'–' if slope is None else f'{slope:+.2f}'} |")
+    def conditions(v: Mapping[str, Any]) -> str:
+        text = f"{v['starts']} starts, {v['horizon_s']:g} s"
+        if v.get("actuated"):
+            text += (f"; thrust allocator and CyberShip II actuator model, "
+                     f"{1.0 / v['control_period_s']:g} Hz control, clip ["
+                     + ", ".join(f"{x:g}" for x in v["saturation"])
+                     + f"], anti-windup {v['anti_windup']}")
+        return text
+
     lines += ["", "Variants: " + "; ".join(
-        f"**{n}**: {v['description']} ({v['starts']} starts, {v['horizon_s']:g} s)"
-        for n, v in variants.items()), ""]
+        f"**{n}**: {v['description']} ({conditions(v)})" for n, v in variants.items()), ""]
     prim = st["variants"][0]["name"]
     lines += [f"## By initial error ({prim})", "",
               "Median / worst settling time (position and heading; position alone) per decade of "
@@ -333,13 +374,18 @@ def report_markdown(summary: Mapping[str, Any], figures: Sequence[str] = (),
                 f"| {r['diverged']} |")
         lines.append("")
     if summary["saturation"]:
-        lines += ["## Saturation: settling time over the minimum time", ""]
+        lines += ["## Saturation and actuators: settling time over the minimum time", ""]
         for vname, sat in summary["saturation"].items():
+            lim = ", ".join(f"{x:.3g}" for x in sat["limits"])
+            what = (f"the actuators' capability at rest [{lim}] N, N, N m (each axis alone, "
+                    "`actuated.capability`: an optimistic box)" if sat["actuated"] else
+                    f"|tau| <= [{lim}] N, N, N m")
             lines.append(
-                f"**{vname}** (disturbance x{sat['disturbance_scale']:g}): largest accelerations "
-                f"at rest {sat['a_xy_m_s2']:.4f} m/s² (planar) and {sat['a_psi_rad_s2']:.4f} "
-                f"rad/s² (yaw); the rest-to-rest bang-bang time 2 sqrt(d / a) exceeds the "
-                f"eq. 24 bound beyond d = a T² / 4 = {sat['critical_error_m']:.3g} m.")
+                f"**{vname}** (disturbance x{sat['disturbance_scale']:g}; {what}): largest "
+                f"accelerations at rest {sat['a_xy_m_s2']:.4f} m/s² (planar) and "
+                f"{sat['a_psi_rad_s2']:.4f} rad/s² (yaw); the rest-to-rest bang-bang time "
+                f"2 sqrt(d / a) exceeds the eq. 24 bound beyond d = a T² / 4 = "
+                f"{sat['critical_error_m']:.3g} m.")
             lines.append("")
             lines += ["| controller | settled (position) | position settling / minimum time: "
                       "min | median | max |", "|---|---|---|---|---|"]

@@ -29,10 +29,11 @@ from usv_control.config.nodes import make_reference
 from usv_control.config.scenario import ReferencePipeline, Scenario, load_scenario
 from usv_control.control.bounds import total_time_bound
 from usv_control.control.controllers import CONTROLLER_NAMES
+from usv_control.control.controllers.base import AntiWindup
 from usv_control.params import ParamError, ParamSpec, build, flatten, param
 from usv_sim.parameters import PARAMETER_SETS
 
-__all__ = ["SECTION", "StudySettings", "load_fixed_time_study", "study_section"]
+__all__ = ["SECTION", "StudySettings", "load_fixed_time_study", "open_study", "study_section"]
 
 SECTION = "usv_study"
 SWEEP_GAINS = ("alpha_r", "beta_r", "alpha_s", "beta_s", "surface")  # surface: alpha_s, beta_s
@@ -69,6 +70,13 @@ _VARIANT_KEYS = {
     "saturation": ParamSpec("saturation", (0.0, 0.0, 0.0), "limits [N, N, N m]", 0.0, 1e6,
                             length=3),
     "description": ParamSpec("description", "x", "one line for the report"),
+    "actuators": ParamSpec("actuators", False, "run through the thrust allocator and the "
+                           "actuator model (usv_simulator actuators.*, usv_allocator)"),
+    "control_rate_hz": ParamSpec("control_rate_hz", 0.0, "control rate [Hz] (0: "
+                                 "usv_controller.rate_hz)", 0.0, 1e5),
+    "anti_windup": ParamSpec("anti_windup", "none", "controllers' anti-windup mode",
+                             choices=tuple(m.value for m in AntiWindup)),
+    "chunk": ParamSpec("chunk", 0, "starts per work unit (0: usv_study.chunk)", 0, 1e6),
     "controllers": None,  # a list of names, checked by _names
 }
 _SWEEP_KEYS = {
@@ -90,6 +98,8 @@ _QUICK_KEYS = {
     "sweep_starts": ParamSpec("sweep_starts", 2, "starts per sweep point", 0, 1e4),
     "sweep_factors": ParamSpec("sweep_factors", (3.16,), "sweep factors", 0.0, 1e3,
                                open_low=True),
+    "actuated_chunk": ParamSpec("actuated_chunk", 2, "starts per work unit of an actuated "
+                                "variant", 1, 1e6),
 }
 
 
@@ -148,7 +158,8 @@ def _variants(scenario: Scenario, raw: Mapping[str, Any], controllers: tuple[str
         if not field:
             raise ParamError(f"{where}variants.{key}: expected a mapping of settings "
                              "(starts, horizon_s, plant, nominal_model, disturbance_scale, "
-                             "saturation, controllers, description)")
+                             "saturation, controllers, description, actuators, "
+                             "control_rate_hz, anti_windup, chunk)")
         by_name.setdefault(name, {})[field] = value
     if not by_name:
         raise ParamError(f"{where}variants: give at least one variant (the first is the "
@@ -166,18 +177,25 @@ def _variants(scenario: Scenario, raw: Mapping[str, Any], controllers: tuple[str
         overrides: dict[str, Any] = {"saturation": list(saturation)}
         if "nominal_model" in v:
             overrides["nominal_model"] = v["nominal_model"]
+        if "anti_windup" in v:
+            overrides["anti_windup"] = v["anti_windup"]
         configs = {kind: scenario.controller(kind, overrides) for kind in kinds}
         plant = v.get("plant", sim.parameter_set)
         scale = v.get("disturbance_scale", sim.disturbance_scale)
         nominal = configs[kinds[0]].nominal_model
+        actuated = _actuated(scenario, v, f"{where}variants.{name}.")
         text = v.get("description") or (
             f"plant {plant}, nominal {nominal}, disturbance x{scale:g}, "
             + ("unsaturated" if not any(saturation) else
-               "|tau| <= [" + ", ".join(f"{x:g}" for x in saturation) + "]"))
+               "|tau| <= [" + ", ".join(f"{x:g}" for x in saturation) + "]")
+            + (", CyberShip II actuators" if actuated else ""))
         out.append(Variant(name=name, description=text, plant=plant, disturbance_scale=scale,
                            controllers=configs, starts=v.get("starts", 1000),
                            horizon_s=v.get("horizon_s", horizon_s),
-                           saturation=saturation))  # type: ignore[arg-type]
+                           saturation=saturation,  # type: ignore[arg-type]
+                           chunk=int(v.get("chunk", 0)),
+                           anti_windup=configs[kinds[0]].common.anti_windup.value,
+                           **actuated))
     if out[0].saturated:
         raise ParamError(f"{where}variants.{out[0].name}: the first (primary) variant must be "
                          "unsaturated")
@@ -185,6 +203,35 @@ def _variants(scenario: Scenario, raw: Mapping[str, Any], controllers: tuple[str
         raise ParamError(f"{where}variants.{out[0].name}.controllers: the primary variant runs "
                          "every controller of usv_study.controllers")
     return out
+
+
+def _actuated(scenario: Scenario, v: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """The actuated fields of a :class:`Variant` (``{}`` unless ``actuators: true``).
+
+    The actuator set is the study file's ``usv_simulator: actuators.*`` (the CyberShip II
+    defaults of docs/actuators.md unless set), the allocation weights and the allocator's
+    actuator set those of its ``usv_allocator`` section (the allocator's defaults without
+    one); the capability is :func:`usv_control.analysis.actuated.capability` at rest.
+    """
+    rate = float(v.get("control_rate_hz", 0.0))
+    if not v.get("actuators", False):
+        for key in ("control_rate_hz", "anti_windup"):
+            if key in v:
+                raise ParamError(f"{where}{key}: only for a variant with actuators: true")
+        return {}
+    from usv_control.analysis.actuated import capability  # numpy and the QP only
+
+    period = 1.0 / rate if rate > 0 else 1.0 / scenario.controller_node.rate_hz
+    step = scenario.simulator.step_s
+    if not math.isclose(round(period / step) * step, period, rel_tol=1e-9, abs_tol=1e-12):
+        raise ParamError(f"{where}control_rate_hz: the period {period:g} s is not a multiple "
+                         f"of usv_simulator.step_s {step:g} s")
+    weights, believed = ((scenario.allocator[1], scenario.allocator[2])
+                         if scenario.allocator is not None else (None, None))
+    actuators = scenario.simulator_actuators
+    cap = capability(actuators)
+    return {"actuators": actuators, "allocator": weights, "allocator_actuators": believed,
+            "capability": tuple(float(x) for x in cap), "control_period_s": period}
 
 
 def _sweep(scenario: Scenario, raw: Mapping[str, Any], factors_override: tuple | None,
@@ -225,6 +272,31 @@ def _sweep(scenario: Scenario, raw: Mapping[str, Any], factors_override: tuple |
     return kind, points, int(v.get("starts", 100)), shortest
 
 
+def open_study(path: Path) -> tuple[Scenario, dict[str, Any], tuple[str, ...], str]:
+    """The common start of a study file: its scenario, ``usv_study`` values and controllers.
+
+    Returns:
+        ``(scenario, values, controllers, where)``: the loaded scenario, the flattened
+        ``usv_study`` section without ``controllers``, the validated controller list (default
+        all) and the error prefix ``"<path>: usv_study."``.
+
+    Raises:
+        ParamError: No section, a bad controller name, or a reference pipeline other than
+            ``analytic`` (a study samples the reference itself).
+    """
+    scenario = load_scenario(path)
+    where = f"{path}: {SECTION}."
+    values = study_section(path)
+    if not values:
+        raise ParamError(f"{path}: no {SECTION} section (the study's settings)")
+    controllers = _names(values.pop("controllers", list(CONTROLLER_NAMES)), CONTROLLER_NAMES,
+                         f"{where}controllers")
+    if scenario.experiment.reference_pipeline is not ReferencePipeline.ANALYTIC:
+        raise ParamError(f"{path}: usv_experiment.reference_pipeline: the study needs the "
+                         "analytic reference")
+    return scenario, values, controllers, where
+
+
 def load_fixed_time_study(path: str | Path, quick: bool = False) -> StudySpec:
     """Parse and validate a fixed-time study file into a :class:`StudySpec`.
 
@@ -237,20 +309,11 @@ def load_fixed_time_study(path: str | Path, quick: bool = False) -> StudySpec:
         ParamError: One line naming the file and the parameter.
     """
     path = Path(path)
-    scenario = load_scenario(path)
-    where = f"{path}: {SECTION}."
-    values = study_section(path)
-    if not values:
-        raise ParamError(f"{path}: no {SECTION} section (the study's settings)")
-    controllers = _names(values.pop("controllers", list(CONTROLLER_NAMES)), CONTROLLER_NAMES,
-                         f"{where}controllers")
+    scenario, values, controllers, where = open_study(path)
     raw_variants = _take(values, "variants")
     raw_sweep = _take(values, "sweep")
     raw_quick = _check(_QUICK_KEYS, _take(values, "quick"), f"{where}quick.")
     settings = build(StudySettings, values, where=where)
-    if scenario.experiment.reference_pipeline is not ReferencePipeline.ANALYTIC:
-        raise ParamError(f"{path}: usv_experiment.reference_pipeline: the study needs the "
-                         "analytic reference")
     lo, hi = settings.position_error_m
     if lo > hi:
         raise ParamError(f"{where}position_error_m: min {lo:g} > max {hi:g}")
@@ -263,7 +326,10 @@ def load_fixed_time_study(path: str | Path, quick: bool = False) -> StudySpec:
     if quick:
         starts = int(raw_quick.get("starts", 3))
         horizon = float(raw_quick.get("horizon_s", 4.0))
-        variants = [dataclasses.replace(v, starts=starts, horizon_s=horizon) for v in variants]
+        actuated_chunk = int(raw_quick.get("actuated_chunk", 2))
+        variants = [dataclasses.replace(v, starts=starts, horizon_s=horizon,
+                                        chunk=actuated_chunk if v.actuated else v.chunk)
+                    for v in variants]
         sweep_starts = int(raw_quick.get("sweep_starts", 2))
         sweep_horizon = horizon
         chunk = int(raw_quick.get("chunk", 2))

@@ -23,39 +23,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="results and report only")
 
 
-def _clock(seconds: float) -> str:
-    seconds = max(0, int(round(seconds)))
-    return f"{seconds // 60}:{seconds % 60:02d}"
+def describe(unit, result) -> str:
+    """A finished fixed-time unit: its runs, the censored and the diverged ones."""
+    import numpy as np
 
-
-class Progress:
-    """One stderr line per finished unit: counts, elapsed time and a cost-weighted ETA."""
-
-    def __init__(self, units: list, costs: list[float], stream=sys.stderr) -> None:
-        self.units = units
-        self.costs = costs
-        self.total = sum(costs) or 1.0
-        self.done = 0.0
-        self.count = 0
-        self.start = time.perf_counter()
-        self.stream = stream
-
-    def __call__(self, index: int, result) -> None:
-        """Report unit ``index`` finished with ``result``."""
-        import numpy as np
-
-        self.count += 1
-        self.done += self.costs[index]
-        elapsed = time.perf_counter() - self.start
-        eta = elapsed * (self.total - self.done) / max(self.done, 1e-9)
-        unit = self.units[index]
-        diverged = int(np.isfinite(result.diverged_at_s).sum())
-        censored = int(np.isinf(result.settling_s).sum())
-        width = len(str(len(self.units)))
-        print(f"[{self.count:>{width}}/{len(self.units)}] {unit.label}: {unit.size} runs, "
-              f"{censored} > {unit.horizon_s:g} s, {diverged} diverged "
-              f"({result.wall_time_s:.1f} s) | elapsed {_clock(elapsed)}, ETA {_clock(eta)}",
-              file=self.stream, flush=True)
+    diverged = int(np.isfinite(result.diverged_at_s).sum())
+    censored = int(np.isinf(result.settling_s).sum())
+    return (f"{unit.label}: {unit.size} runs, {censored} > {unit.horizon_s:g} s, {diverged} "
+            f"diverged ({result.wall_time_s:.1f} s)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -74,22 +49,20 @@ def run(args: argparse.Namespace) -> int:
         report_markdown,
         starts_rows,
     )
-    from usv_control.apps.study.executors import make_executor
+    from usv_control.apps.study import run_units
     from usv_control.config.study import load_fixed_time_study
 
     wall0 = time.perf_counter()
     spec = load_fixed_time_study(args.scenario, quick=args.quick)
     units = plan_units(spec)
     costs = [unit_cost(u) for u in units]
-    order = sorted(range(len(units)), key=lambda i: (-costs[i], i))  # costliest first
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     runs = sum(u.size for u in units)
-    with make_executor(args.scheduler, args.workers) as executor:
-        print(f"study {spec.name}{' (quick)' if spec.quick else ''}: {runs} runs in "
-              f"{len(units)} work units on {executor.name}", file=sys.stderr, flush=True)
-        results = executor.run(run_unit, units, Progress(units, costs), order)
-        executor_name, workers = executor.name, executor.workers
+    results, executor_name, workers = run_units(
+        args, run_unit, units, costs, describe,
+        f"study {spec.name}{' (quick)' if spec.quick else ''}: {runs} runs in {len(units)} "
+        "work units")
     compute_s = time.perf_counter() - wall0
     groups = collect(spec, units, results)
     summary = evaluate(spec, groups)
