@@ -96,7 +96,8 @@ def _references(paths: Sequence[tuple[int, Any]]) -> list[SampledReference]:
 
 
 def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "",
-                    meta: Mapping[str, Any] | None = None) -> RunLog:
+                    meta: Mapping[str, Any] | None = None, state_topic: str = "odom"
+                    ) -> RunLog:
     """Read one run from a bag.
 
     Args:
@@ -104,12 +105,17 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
         name: Run label (default: the bag folder's name).
         namespace: Namespace of the vessel's topics (e.g. ``/usv1``).
         meta: Extra entries for ``RunLog.meta``.
+        state_topic: Odometry giving the rows' state. Another topic than ``odom`` (e.g.
+            ``ground_truth/odom`` when the controller ran on an observer's estimate) is not
+            what the commands were computed for, so each ``controller/command`` is then held
+            from its stamp until the next one (zero-order hold by stamp).
 
     Raises:
         BagContentError: No valid odometry, commands or reference path in the bag.
     """
     bag = Path(bag)
-    topics = {role: _absolute(namespace, rel) for role, rel in TOPICS.items()}
+    topics = {role: _absolute(namespace, rel) for role, rel in
+              {**TOPICS, "odom": state_topic}.items()}
     data = read_bag(bag, topics=set(topics.values()))
     series = {role: data.get(topic, []) for role, topic in topics.items()}
 
@@ -128,7 +134,13 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
 
     stamps = np.array(sorted(states), dtype=np.int64)
     commands = _by_stamp(series["command"], _body_wrench)
-    if commands:
+    if commands and state_topic != TOPICS["odom"]:
+        held = np.array(sorted(commands), dtype=np.int64)
+        values = np.array([commands[s] for s in held.tolist()])
+        idx = np.searchsorted(held, stamps, side="right") - 1
+        tau = np.where((idx >= 0)[:, None], values[np.maximum(idx, 0)], np.nan)
+        source = topics["command"] + " (held from its stamps)"
+    elif commands:
         tau = _column(stamps, commands)
         source = topics["command"]
     elif series["cmd"]:
@@ -159,7 +171,7 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
     error = eta - x_r
     error[:, 2] = wrap_angle(error[:, 2])
     info = {"source": "bag", "bag": str(bag), "command_topic": source,
-            "samples": int(len(stamps)), **dict(meta or {})}
+            "samples": int(len(stamps)), "t0_s": float(t_abs[0]), **dict(meta or {})}
     return RunLog(
         name=name or bag.name, t=t_abs - t_abs[0], eta=eta, nu=nu, x_r=x_r, x_r_dot=x_r_dot,
         x_r_ddot=x_r_ddot, tau=tau, error=error,

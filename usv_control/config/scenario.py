@@ -157,7 +157,7 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(doc, Mapping):
         raise ParamError(f"{path}: expected a mapping of node sections")
     known = {"usv_simulator", "usv_trajectory", "usv_controller", "usv_experiment",
-             "usv_recorder", "usv_allocator",
+             "usv_recorder", "usv_allocator", "usv_observer",
              "usv_study"}  # a study's settings (usv_control.config.study), not a node
     unknown = sorted(set(doc) - known)
     if unknown:

@@ -10,15 +10,77 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sys
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
 
-__all__ = ["STUDIES", "build_parser", "common_arguments"]
+__all__ = ["STUDIES", "Progress", "build_parser", "common_arguments", "run_units"]
 
 #: sub-command -> (module, one-line help)
 STUDIES: dict[str, tuple[str, str]] = {
     "fixed-time": ("usv_control.apps.study.fixed_time",
                    "Monte Carlo check of the fixed-time claim: thousands of starts per "
                    "controller, variants, gain sweep, figures and report.md"),
+    "sensing": ("usv_control.apps.study.sensing",
+                "how each controller degrades with real measurements: rate, noise, latency, "
+                "dropouts and the observer, one factor at a time; figures and report.md"),
 }
+
+
+def _clock(seconds: float) -> str:
+    seconds = max(0, int(round(seconds)))
+    return f"{seconds // 60}:{seconds % 60:02d}"
+
+
+class Progress:
+    """One stderr line per finished work unit: what it found, elapsed time, cost-weighted ETA.
+
+    Args:
+        units: The work units, in item order.
+        costs: Relative cost of each unit (the ETA weights).
+        describe: ``describe(unit, result)``: the line's text about that unit.
+        stream: Where the lines go.
+    """
+
+    def __init__(self, units: Sequence[Any], costs: Sequence[float],
+                 describe: Callable[[Any, Any], str], stream=sys.stderr) -> None:
+        self.units, self.costs, self.describe = units, costs, describe
+        self.total = sum(costs) or 1.0
+        self.done = 0.0
+        self.count = 0
+        self.start = time.perf_counter()
+        self.stream = stream
+
+    def __call__(self, index: int, result: Any) -> None:
+        """Report unit ``index`` finished with ``result`` (an executor's ``on_done``)."""
+        self.count += 1
+        self.done += self.costs[index]
+        elapsed = time.perf_counter() - self.start
+        eta = elapsed * (self.total - self.done) / max(self.done, 1e-9)
+        width = len(str(len(self.units)))
+        print(f"[{self.count:>{width}}/{len(self.units)}] "
+              f"{self.describe(self.units[index], result)} | elapsed {_clock(elapsed)}, "
+              f"ETA {_clock(eta)}", file=self.stream, flush=True)
+
+
+def run_units(args: argparse.Namespace, fn: Callable[[Any], Any], units: Sequence[Any],
+              costs: Sequence[float], describe: Callable[[Any, Any], str],
+              headline: str) -> tuple[list[Any], str, int]:
+    """Run ``fn`` on every unit, costliest first, on the executor ``args`` asks for.
+
+    Prints ``headline`` and the executor, then one :class:`Progress` line per finished unit.
+
+    Returns:
+        ``(results in unit order, executor name, workers)``.
+    """
+    from usv_control.apps.study.executors import make_executor
+
+    order = sorted(range(len(units)), key=lambda i: (-costs[i], i))
+    with make_executor(args.scheduler, args.workers) as executor:
+        print(f"{headline} on {executor.name}", file=sys.stderr, flush=True)
+        results = executor.run(fn, units, Progress(units, costs, describe), order)
+        return results, executor.name, executor.workers
 
 
 def common_arguments(parser: argparse.ArgumentParser, default_out: str) -> None:

@@ -14,6 +14,7 @@ RBF network adapts on the integer surface ``sigma = e_dot + g`` (docs/paper.md#w
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -87,6 +88,9 @@ class FtfosmcOptions:
                                   0.0, 10.0)
     memory: MemoryKind = param(MemoryKind.BOUNDED, "fractional operator memory")
     adapt_signal: AdaptSignal = param(AdaptSignal.SIGMA, "RBF adaptation signal")
+    reaching_filter_hz: float = param(0.0, "cut-off of a first-order low-pass on the "
+                                      "fractional reaching term D^(2-d) rho(s) [Hz]; 0 = off "
+                                      "(the paper); for noisy measurements", 0.0, 1e4)
 
 
 class Ftfosmc(TrackingController):
@@ -131,6 +135,9 @@ class Ftfosmc(TrackingController):
         self._reach_coef = (g.alpha_r, g.beta_r, *self._zeta3, *self._zeta4,
                             self.fo.boundary_layer)
         self._adapt_sigma = self.fo.adapt_signal is AdaptSignal.SIGMA
+        fc = self.fo.reaching_filter_hz
+        # exact discretisation of 1 / (1 + s / (2 pi fc)) for an input held over one period
+        self._q_gain = -math.expm1(-2.0 * math.pi * fc * dt) if fc > 0.0 else None
         self._reset()
 
     def _reset(self) -> None:
@@ -140,6 +147,7 @@ class Ftfosmc(TrackingController):
         self._op_e = make_operator(a1, self.dt, memory, init, batch_axis=batched)
         self._op_g = make_operator(a2, self.dt, memory, init, batch_axis=batched)
         self._op_rho = make_operator(a3, self.dt, memory, init, batch_axis=batched)
+        self._q_filtered = None  # low-passed reaching term (reaching_filter_hz)
 
     def surface_function(self, e: np.ndarray, e_dot: np.ndarray) -> tuple[np.ndarray,
                                                                           np.ndarray]:
@@ -189,5 +197,9 @@ class Ftfosmc(TrackingController):
         else:
             s = self._op_e.update(e) + self._op_g.update(g)
         q = self._op_rho.update(elementwise1(self._reaching_kernel, s))
+        if self._q_gain is not None:  # the filter starts at its first input
+            qf = self._q_filtered
+            q = q if qf is None else qf + self._q_gain * (q - qf)
+            self._q_filtered = q
         signal = e_dot + g if self._adapt_sigma else s
         return q - g_dot, s, signal

@@ -1,0 +1,219 @@
+"""The sensing study's nominal point through the real nodes over DDS, in real time.
+
+``usv_simulator`` (realtime, its sensor model on with the nominal settings and the study's first
+seed, owning ``/clock``), ``usv_observer`` and ``usv_controller`` (at the nominal rate, stepping
+on the observer's ``odom``) and ``usv_trajectory`` run as processes on their own domain with
+localhost-only discovery, every topic recorded. Everything runs on the simulator's clock
+(``use_sim_time``), which starts at 0 when the simulator starts, so the reference, the first
+measurement and the first command have the offline run's timing; the simulator is started last,
+once the controller is active and the path is out. The run is then read back from the bag, the
+true state from ``ground_truth/odom`` with each command held from its stamp
+(:func:`usv_control.bags.runlog.runlog_from_bag`), and scored with the offline metrics.
+
+Real time is not simulated time: the measurement delivery is rounded to the simulator's timer
+tick, and a node delayed by the machine's load acts late. So the numbers are compared with
+tolerances (:data:`TOLERANCES`), not bit for bit, and the report gives both sides.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from usv_control.analysis.metrics import compute_metrics
+from usv_control.analysis.sensing_study import SensingSpec
+from usv_control.apps.bringup import NodeSpec, ProcessGroup, ros_environment
+
+__all__ = ["TOLERANCES", "run_nominal_over_dds"]
+
+#: Agreement asked of the DDS run against the offline nominal median: settling time within
+#: this fraction (or 0.1 s), steady position RMSE within this factor.
+TOLERANCES = {"settling_relative": 0.25, "settling_absolute_s": 0.1, "rmse_factor": 2.0}
+#: Simulator timer [Hz] (a measurement is published at the first tick after it is available:
+#: a 10-12 ms late 50 Hz sample still reaches the observer before the next control step).
+SIM_TICK_HZ = 200.0
+#: Ground truth decimation of the ticks (100 Hz).
+TRUTH_DECIMATION = 2
+#: A run whose bag holds fewer ground-truth states than this share of the expected ones fell
+#: behind real time (the simulator integrates several periods per late tick); reported.
+KEPT_PACE = 0.9
+
+
+def _sensor_parameters(sensor) -> dict[str, Any]:
+    out: dict[str, Any] = {"enabled": True}
+    for f in dataclasses.fields(sensor):
+        value = getattr(sensor, f.name)
+        out[f.name] = value.value if isinstance(value, enum.Enum) else value
+    return out
+
+
+def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
+                    duration_s: float) -> dict:
+    """The parameter file of the DDS run: the study file's node sections, adapted."""
+    doc = yaml.safe_load(Path(scenario_file).read_text())
+    nominal = spec.condition("nominal")
+    sensor = dataclasses.replace(nominal.sensor, seed=spec.seeds[0])
+    rate = nominal.rate_hz
+
+    def section(name: str) -> dict:
+        return dict((doc.get(name) or {}).get("ros__parameters", {}) or {})
+
+    sim = section("usv_simulator")
+    sim.update({"mode": "realtime", "odom_rate_hz": SIM_TICK_HZ, "publish_clock": True,
+                "stop_after_s": float(duration_s), "ground_truth_decimation": TRUTH_DECIMATION,
+                "watchdog_s": 0.5, "sensor": _sensor_parameters(sensor),
+                # time starts once the controller, the observer and the recorder are matched
+                "min_command_publishers": 1, "min_ground_truth_subscribers": 1})
+    ctrl = section("usv_controller")
+    ctrl.update({"controller": controller, "rate_hz": float(rate), "trigger": "odometry",
+                 "autostart": False, "input_timeout_s": float(spec.setup.timeout_s),
+                 "use_sim_time": True})
+    obs = section("usv_observer")
+    obs.update({"publish_rate_hz": float(rate), "publish_on": "timer",
+                "input": "pose" if sensor.mode.value == "pose" else "odometry",
+                "use_sim_time": True})
+    if not nominal.observer:
+        raise ValueError("the DDS point needs the nominal condition with the observer on")
+    traj = section("usv_trajectory")
+    traj.update({"start_at_now": False, "start_time_s": 0.0, "use_sim_time": True,
+                 "horizon_s": max(float(traj.get("horizon_s", 70.0)), duration_s + 5.0)})
+    return {"usv_simulator": {"ros__parameters": sim},
+            "usv_controller": {"ros__parameters": ctrl},
+            "usv_observer": {"ros__parameters": obs},
+            "usv_trajectory": {"ros__parameters": traj},
+            "usv_recorder": {"ros__parameters": {"use_sim_time": True}}}
+
+
+def _wait(cond, timeout_s: float, what: str, group: ProcessGroup) -> None:
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        failed = {n: c for n, c in group.exited().items() if c != 0}
+        if failed:
+            raise RuntimeError(f"{next(iter(failed))} exited while waiting for {what}")
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(0.05)
+
+
+def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controller: str,
+                         out_dir: Path, offline: dict | None, duration_s: float | None = None,
+                         domain: int | None = None) -> dict:
+    """Run the nominal point of ``controller`` over DDS and compare it with ``offline``.
+
+    Args:
+        spec: The loaded study.
+        scenario_file: The study file (its node sections are the nodes' parameters).
+        controller: The law to run.
+        out_dir: Where the parameter file, the bag and the node logs go.
+        offline: The study summary entry of (nominal, controller), or None.
+        duration_s: Simulated (and wall) time [s]; default the study's duration.
+        domain: ``ROS_DOMAIN_ID`` (default ``$ROS_DOMAIN_ID`` or 42).
+
+    Returns:
+        ``{"ok", "metrics", "offline", "lines", "bag", "wall_time_s"}``; ``ok`` is whether
+        every :data:`TOLERANCES` check held (False with the reason when the run failed).
+    """
+    from usv_control.bags.runlog import runlog_from_bag
+
+    duration = float(duration_s if duration_s is not None else spec.setup.duration_s)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    params = out_dir / "params.yaml"
+    params.write_text(yaml.safe_dump(params_document(Path(scenario_file), spec, controller,
+                                                     duration)))
+    bag = out_dir / "bag"
+    if bag.exists():
+        import shutil
+
+        shutil.rmtree(bag)
+    if domain is None:
+        domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
+    env = ros_environment(domain, localhost=True, log_dir=out_dir / "logs" / "ros")
+    say = print if sys.stderr is None else (lambda m: print(m, file=sys.stderr, flush=True))
+    say(f"DDS nominal point: {controller}, {duration:g} s in real time on ROS_DOMAIN_ID "
+        f"{domain} (localhost only), bag {bag}")
+    wall0 = time.perf_counter()
+    try:
+        with ProcessGroup(env, out_dir / "logs") as group:
+            group.start(NodeSpec("usv_recorder", params, {"output": str(bag)}))
+            for node in ("usv_trajectory", "usv_observer", "usv_controller"):
+                group.start(NodeSpec(node, params))
+            arm = subprocess.run([sys.executable, "-m", "usv_control.apps.lifecycle", "set",
+                                  "usv_controller", "configure", "activate"], env=env,
+                                 capture_output=True, text=True, timeout=120)
+            if arm.returncode != 0:
+                raise RuntimeError("controller did not activate: " + arm.stderr.strip())
+            sim = group.start(NodeSpec("usv_simulator", params))
+            _wait(lambda: sim.poll() is not None, duration * 4 + 60.0,
+                  "the simulation to finish", group)
+            codes = group.stop()
+    except (RuntimeError, TimeoutError, subprocess.TimeoutExpired) as exc:
+        return {"ok": False, "lines": [f"The DDS run failed: {exc}"], "bag": str(bag)}
+    wall = time.perf_counter() - wall0
+    bad = {n: c for n, c in codes.items() if c not in (0, None)}
+    log = runlog_from_bag(bag, name=f"{controller} over DDS", state_topic="ground_truth/odom")
+    # stamps are simulated time from 0 (the simulator owns /clock): put the rows back there, so
+    # a first state the recorder subscribed too late for does not shift the settling time
+    log.t = log.t + log.meta["t0_s"]
+    s = spec.setup
+    m = compute_metrics(log, s.position_band_m, s.heading_band_rad,
+                        min(s.steady_window_s, 0.5 * duration))
+    tv = sum(m["tau_total_variation"]) / max(m["duration_s"], 1e-9)
+    got = {"settling_time_s": m["settling_time_s"], "rmse_position_m": m["rmse_position_m"],
+           "tau_total_variation_per_s": tv, "rows": len(log)}
+    lines = [f"`{controller}` at the nominal point through the nodes (simulator with its "
+             f"sensor, usv_observer, usv_controller at {spec.condition('nominal').rate_hz:g} "
+             f"Hz) over DDS in real time, {duration:g} s, sensor seed {spec.seeds[0]}, scored "
+             "on `ground_truth/odom` from the bag:", "",
+             "| | settling [s] | steady RMSE [m] | TV of tau [N/s] |", "|---|---|---|---|"]
+
+    def row(label: str, d: dict) -> str:
+        ts, rm, tv_ = (d.get(k) for k in ("settling_time_s", "rmse_position_m",
+                                          "tau_total_variation_per_s"))
+        return (f"| {label} | {'never' if ts is None else f'{ts:.3g}'} | "
+                f"{'-' if rm is None else f'{rm:.3g}'} | {'-' if tv_ is None else f'{tv_:.3g}'} |")
+
+    lines.append(row("DDS", got))
+    ok = not bad
+    if offline is not None and duration == s.duration_s:
+        ref = offline["median"]
+        lines.append(row("offline (median of the seeds)", ref))
+        checks = []
+        if ref["settling_time_s"] is None or got["settling_time_s"] is None:
+            checks.append(ref["settling_time_s"] is None and got["settling_time_s"] is None)
+        else:
+            allowed = max(TOLERANCES["settling_relative"] * ref["settling_time_s"],
+                          TOLERANCES["settling_absolute_s"])
+            checks.append(abs(got["settling_time_s"] - ref["settling_time_s"]) <= allowed)
+        if ref["rmse_position_m"] and got["rmse_position_m"]:
+            ratio = got["rmse_position_m"] / ref["rmse_position_m"]
+            f = TOLERANCES["rmse_factor"]
+            checks.append(1.0 / f <= ratio <= f)
+        ok = ok and all(checks)
+        lines += ["", ("Agreement: " + ("within" if ok else "OUTSIDE") + " the tolerances "
+                       f"(settling within {100 * TOLERANCES['settling_relative']:g} % or "
+                       f"{TOLERANCES['settling_absolute_s']:g} s, steady RMSE within a factor "
+                       f"{TOLERANCES['rmse_factor']:g})." + (f" Node exit codes: {bad}."
+                                                            if bad else ""))]
+    else:
+        lines += ["", "No offline run of the same duration to compare with."]
+    expected = int(duration * SIM_TICK_HZ / TRUTH_DECIMATION)
+    kept = len(log) >= KEPT_PACE * expected
+    if not kept:
+        lines.append(f"The machine fell behind real time: {len(log)} of {expected} "
+                     "ground-truth states were published (the simulator integrated several "
+                     "periods in a late tick, and measurements were delivered that late); "
+                     "a disagreement above may be the machine's, not the nodes'.")
+    got["kept_real_time"] = kept
+    lines.append(f"Wall time of the DDS run {wall:.1f} s; {len(log)} ground-truth rows of "
+                 f"{expected}.")
+    return {"ok": ok, "metrics": got, "offline": None if offline is None else
+            offline["median"], "lines": lines, "bag": str(bag), "wall_time_s": wall}
