@@ -177,6 +177,10 @@ class SimulatorNodeConfig:
                                         "command topic (cmd_wrench or actuator_commands) has "
                                         "this many publishers and every ground_truth/* topic "
                                         "min_ground_truth_subscribers subscribers", 0, 100)
+    max_catch_up_periods: int = param(0, "realtime with publish_clock: integrate at most this "
+                                      "many periods per timer tick; when further behind, "
+                                      "simulated time slips (real-time factor < 1) instead of "
+                                      "jumping under one command (0 = always catch up)", 0, 1000)
     progress_period_s: float = param(10.0, "log progress every this many simulated seconds "
                                      "(0 = never)", 0.0, 1e6)
     input_mode: InputMode = param(InputMode.BODY_WRENCH, "body_wrench (cmd_wrench applied "

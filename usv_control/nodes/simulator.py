@@ -158,6 +158,7 @@ class SimulatorNode(Node):
         self._start_time = 0.0  # stamp of simulated t = 0 (realtime: set on the first tick)
         self._final = False  # lockstep: the final state is out
         self._pace_origin: float | None = None  # realtime: wall time of simulated t = 0
+        self.slipped_s = 0.0  # realtime: wall time simulated time fell behind and did not catch up
         if self.lockstep:
             self.create_timer(0.01, self._lockstep_tick, clock=self._wall)
         else:
@@ -311,7 +312,8 @@ class SimulatorNode(Node):
         self.get_logger().info(
             f"simulation ended at t = {self.sim.t:.3f} s: {self.commands} commands, "
             f"{self.rejected} rejected, {self.watchdog_trips} watchdog trips; "
-            f"{wall:.3f} s wall time since the first state, "
+            f"{wall:.3f} s wall time since the first state"
+            + (f" ({self.slipped_s:.3f} s slipped)" if self.slipped_s else "") + ", "
             f"{round(self.sim.t / self.period) / wall:.1f} steps/s"
             + ("" if self.sensor is None else
                f"; sensor: {self.sensor.samples} samples, {self.sensor.dropped} dropped"))
@@ -386,6 +388,13 @@ class SimulatorNode(Node):
         periods = int((now - self._pace_origin - self.sim.t) / self.period + 1e-6)
         if periods < 1:
             return
+        limit = self.config.max_catch_up_periods
+        if limit and periods > limit and self.owns_clock:
+            # behind the wall clock: let simulated time slip instead of integrating several
+            # periods under one command (the nodes run on /clock, so they see no stall)
+            self._pace_origin += (periods - limit) * self.period
+            self.slipped_s += (periods - limit) * self.period
+            periods = limit
         if self._watchdog_expired(now):
             self._zero_thrust()
         self._step(periods=periods)

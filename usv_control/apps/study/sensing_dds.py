@@ -12,7 +12,9 @@ true state from ``ground_truth/odom`` with each command held from its stamp
 
 Real time is not simulated time: the measurement delivery is rounded to the simulator's timer
 tick, and a node delayed by the machine's load acts late. So the numbers are compared with
-tolerances (:data:`TOLERANCES`), not bit for bit, and the report gives both sides.
+tolerances (:data:`TOLERANCES`), not bit for bit, and the report gives both sides. On a machine
+too slow for real time the simulator lets simulated time slip (``max_catch_up_periods: 1``)
+rather than integrate late periods under one command; the report gives the real-time factor.
 """
 
 from __future__ import annotations
@@ -42,9 +44,9 @@ TOLERANCES = {"settling_relative": 0.25, "settling_absolute_s": 0.1, "rmse_facto
 SIM_TICK_HZ = 200.0
 #: Ground truth decimation of the ticks (100 Hz).
 TRUTH_DECIMATION = 2
-#: A run whose bag holds fewer ground-truth states than this share of the expected ones fell
-#: behind real time (the simulator integrates several periods per late tick); reported.
-KEPT_PACE = 0.9
+#: Below this real-time factor (simulated over wall time, from the simulator's final log line)
+#: the run is reported as having fallen behind real time.
+KEPT_PACE = 0.95
 
 
 def _sensor_parameters(sensor) -> dict[str, Any]:
@@ -71,7 +73,10 @@ def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
                 "stop_after_s": float(duration_s), "ground_truth_decimation": TRUTH_DECIMATION,
                 "watchdog_s": 0.5, "sensor": _sensor_parameters(sensor),
                 # time starts once the controller, the observer and the recorder are matched
-                "min_command_publishers": 1, "min_ground_truth_subscribers": 1})
+                "min_command_publishers": 1, "min_ground_truth_subscribers": 1,
+                # a slow machine slows simulated time (every node runs on /clock) rather
+                # than integrating late periods under one command
+                "max_catch_up_periods": 1})
     ctrl = section("usv_controller")
     ctrl.update({"controller": controller, "rate_hz": float(rate), "trigger": "odometry",
                  "autostart": False, "input_timeout_s": float(spec.setup.timeout_s),
@@ -90,6 +95,20 @@ def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
             "usv_observer": {"ros__parameters": obs},
             "usv_trajectory": {"ros__parameters": traj},
             "usv_recorder": {"ros__parameters": {"use_sim_time": True}}}
+
+
+def _pace(log_path: Path) -> float | None:
+    """Real-time factor of the simulator from its ``simulation ended`` log line (None if absent)."""
+    import re
+
+    try:
+        text = log_path.read_text(errors="replace")
+    except OSError:
+        return None
+    m = re.search(r"simulation ended at t = ([0-9.]+) s:.*?; ([0-9.]+) s wall time", text)
+    if m is None or float(m.group(2)) <= 0.0:
+        return None
+    return float(m.group(1)) / float(m.group(2))
 
 
 def _wait(cond, timeout_s: float, what: str, group: ProcessGroup) -> None:
@@ -206,14 +225,15 @@ def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controlle
     else:
         lines += ["", "No offline run of the same duration to compare with."]
     expected = int(duration * SIM_TICK_HZ / TRUTH_DECIMATION)
-    kept = len(log) >= KEPT_PACE * expected
-    if not kept:
-        lines.append(f"The machine fell behind real time: {len(log)} of {expected} "
-                     "ground-truth states were published (the simulator integrated several "
-                     "periods in a late tick, and measurements were delivered that late); "
-                     "a disagreement above may be the machine's, not the nodes'.")
-    got["kept_real_time"] = kept
-    lines.append(f"Wall time of the DDS run {wall:.1f} s; {len(log)} ground-truth rows of "
-                 f"{expected}.")
+    pace = _pace(out_dir / "logs" / "usv_simulator.log")
+    got["real_time_factor"] = pace
+    if pace is not None and pace < KEPT_PACE:
+        lines.append(f"The machine could not keep real time: simulated time ran at {pace:.2f}x "
+                     "the wall clock (the simulator lets it slip rather than integrate late "
+                     "periods under one command; every node runs on its /clock).")
+    lines.append(f"Wall time of the DDS run {wall:.1f} s; the simulator at "
+                 f"{'?' if pace is None else f'{pace:.3f}'}x real time; {len(log)} "
+                 f"ground-truth rows of {expected} ticks' worth (a late tick publishes one "
+                 "state for the periods it catches up).")
     return {"ok": ok, "metrics": got, "offline": None if offline is None else
             offline["median"], "lines": lines, "bag": str(bag), "wall_time_s": wall}
