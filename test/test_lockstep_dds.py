@@ -275,3 +275,24 @@ def test_demo_interrupted_stops_every_run(tmp_path: Path) -> None:
         out.close()
     assert proc.returncode == 130
     assert "usv: interrupted" in (tmp_path / "demo.out").read_text()
+
+
+@pytest.mark.parametrize(("simulator", "expected"), [
+    ({"sensor": {"enabled": True, "mode": "pose"}}, True),   # nested, as files write it
+    ({"sensor.enabled": True}, True),                        # flattened, as ROS 2 reads it
+    ({"sensor": {"enabled": False}}, False),
+    ({"step_s": 0.001}, False),                              # no sensor: the exact state
+])
+def test_bringup_starts_the_observer_only_for_a_sensing_simulator(tmp_path, simulator, expected):
+    """``usv bringup`` adds ``usv_observer`` for a file with its section when the simulator's
+    sensor model is on (the observer then is the only source of ``odom``)."""
+    import yaml
+
+    from usv_control.apps.bringup import _has_section, _sensor_on
+
+    path = tmp_path / "stack.yaml"
+    path.write_text(yaml.safe_dump({"usv_simulator": {"ros__parameters": simulator},
+                                    "usv_observer": {"ros__parameters": {}}}))
+    assert _has_section(path, "usv_observer")
+    assert _sensor_on(path) is expected
+    assert _sensor_on(tmp_path / "missing.yaml") is False
