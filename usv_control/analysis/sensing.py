@@ -40,7 +40,7 @@ from usv_control.control.controllers import ControllerConfig, make_controller
 from usv_control.control.trajectories import Reference
 from usv_control.estimation import EkfObserver, ObserverParams
 from usv_sim.kinematics import wrap_angle
-from usv_sim.parameters import CyberShip2Params
+from usv_sim.parameters import CyberShip2Params, parameter_set
 from usv_sim.sensors import Sensor, SensorMode, SensorParams
 from usv_sim.simulation import VesselSimulation
 
@@ -112,8 +112,6 @@ def simulate_sensed(controller: ControllerConfig, plant: CyberShip2Params, step_
     meter = Sensor(sensor) if sensor is not None else None
     ekf = None
     if meter is not None and observer is not None:
-        from usv_sim.parameters import parameter_set
-
         ekf = EkfObserver(observer, observer_model or parameter_set(controller.nominal_model))
     steps = int(round(duration_s / control_period_s))
     times = np.arange(steps + 1) * control_period_s
@@ -228,7 +226,7 @@ def seen_state_error(run: SensedRun, mask: np.ndarray | None = None) -> dict[str
     if not use.any():
         return dict.fromkeys(("position_m", "heading_rad", "velocity_mps", "yaw_rate_radps"))
     d_eta = run.seen_eta[use] - run.log.eta[use]
-    d_psi = d_eta[:, 2] - 2.0 * np.pi * np.round(d_eta[:, 2] / (2.0 * np.pi))
+    d_psi = wrap_angle(d_eta[:, 2])
     d_nu = run.seen_nu[use] - run.log.nu[use]
 
     def rms(x: np.ndarray) -> float:

@@ -21,10 +21,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from functools import partial
 from pathlib import Path
+from typing import Any
 
 __all__ = ["DEFAULT_DOMAIN", "MANAGED_NODES", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES",
            "STACK_TOPICS", "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory",
-           "lockstep_overrides", "namespaced_params_file", "ros_environment", "run_bringup"]
+           "lockstep_overrides", "log_tail", "namespaced_params_file", "ros_environment",
+           "run_bringup", "wait_for"]
 
 #: Python module of each node (the console scripts call their ``main``).
 NODE_MODULES = {
@@ -374,9 +376,40 @@ def _sensor_on(scenario: Path) -> bool:
         params = doc["usv_simulator"]["ros__parameters"]
     except (OSError, yaml.YAMLError, KeyError, TypeError):
         return False
-    sensor = params.get("sensor") if isinstance(params, dict) else None
-    flat = params.get("sensor.enabled") if isinstance(params, dict) else None
-    return bool((isinstance(sensor, dict) and sensor.get("enabled") is True) or flat is True)
+    if not isinstance(params, dict):
+        return False
+    from usv_control.params import flatten
+
+    return flatten(params).get("sensor.enabled") is True  # nested or dotted, as ROS 2 reads it
+
+
+def wait_for(cond: Callable[[], bool], timeout_s: float, what: str, group: ProcessGroup,
+             cancel: Any = None, cancelled: type[Exception] = InterruptedError) -> None:
+    """Poll ``cond`` until it holds, following the group's logs.
+
+    Raises:
+        NodeDied: A node of ``group`` exited with a non-zero code (with its last log lines).
+        TimeoutError: ``cond`` did not hold within ``timeout_s``.
+        cancelled: ``cancel`` (a ``threading.Event``) was set.
+    """
+    deadline = time.monotonic() + timeout_s
+    while not cond():
+        if cancel is not None and cancel.is_set():
+            raise cancelled(f"interrupted while waiting for {what}")
+        group.follow()
+        failed = {n: c for n, c in group.exited().items() if c != 0}
+        if failed:
+            name = next(iter(failed))
+            raise NodeDied(f"{name} exited with code {failed[name]} while waiting for {what}:\n"
+                           + log_tail(group.log_text(name)))
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
+        time.sleep(0.02)
+
+
+def log_tail(text: str, lines: int = 15) -> str:
+    """The last ``lines`` lines of a node log, indented."""
+    return "\n".join("    " + s for s in text.splitlines()[-lines:])
 
 
 def _lifecycle_command(nodes: Sequence[str], activate: bool) -> list[str]:

@@ -46,7 +46,9 @@ from usv_control.apps.bringup import (
     NodeSpec,
     ProcessGroup,
     lockstep_overrides,
+    log_tail,
     ros_environment,
+    wait_for,
 )
 from usv_control.apps.experiment import plan_runs, write_outputs
 from usv_control.bags.reader import read_bag
@@ -98,27 +100,6 @@ class DemoSettings:
 
 class Cancelled(RuntimeError):
     """The demo was interrupted (SIGINT/SIGTERM): every run stops its nodes."""
-
-
-def _wait(cond: Callable[[], bool], timeout_s: float, what: str, group: ProcessGroup,
-          cancel: threading.Event | None = None) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if cancel is not None and cancel.is_set():
-            raise Cancelled(f"interrupted while waiting for {what}")
-        group.follow()
-        failed = {n: c for n, c in group.exited().items() if c != 0}
-        if failed:
-            name = next(iter(failed))
-            raise NodeDied(f"{name} exited with code {failed[name]} while waiting for {what}:\n"
-                           + _tail(group.log_text(name)))
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(0.02)
-
-
-def _tail(text: str, lines: int = 15) -> str:
-    return "\n".join("    " + s for s in text.splitlines()[-lines:])
 
 
 def actuated(scenario: Scenario) -> bool:
@@ -204,8 +185,8 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
         topics = "[" + ", ".join(f"'{t}'" for t in recorded) + "]"
         group.start(NodeSpec("usv_recorder", overrides={
             "output": str(bag), "topics": topics, **common}, namespace=namespace))
-        _wait(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag", group,
-              cancel)
+        wait_for(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag", group,
+                 cancel, Cancelled)
         simulator = [spec for spec in nodes if spec.node == "usv_simulator"]
         for spec in nodes:
             if spec.node != "usv_simulator" or not actuated(scenario):
@@ -215,16 +196,16 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
             # once the recorder records them, so the bag holds every actuator command
             ns = "/" + namespace.strip("/") if namespace and namespace.strip("/") else ""
             wanted = [f"recording {ns}/{t} " for t in ACTUATOR_TOPICS if t != "actuator_states"]
-            _wait(lambda: all(w in group.log_text("usv_recorder") for w in wanted), 60.0,
-                  "the recorder to record the allocator's topics", group, cancel)
+            wait_for(lambda: all(w in group.log_text("usv_recorder") for w in wanted), 60.0,
+                     "the recorder to record the allocator's topics", group, cancel, Cancelled)
             group.start(simulator[0])
         timeout = duration * settings.timeout_factor + 60.0
-        _wait(lambda: group.returncode("usv_simulator") is not None, timeout,
-              f"the simulation of {label or controller} to finish", group, cancel)
+        wait_for(lambda: group.returncode("usv_simulator") is not None, timeout,
+                 f"the simulation of {label or controller} to finish", group, cancel, Cancelled)
         sim_code = group.returncode("usv_simulator")
         if sim_code != 0:
             raise NodeDied(f"usv_simulator exited with code {sim_code}:\n"
-                           + _tail(group.log_text("usv_simulator")))
+                           + log_tail(group.log_text("usv_simulator")))
         wall = time.perf_counter() - start
         codes = group.stop(stop_first)
         codes.update(group.stop(["usv_recorder"], timeout_s=30.0))

@@ -135,13 +135,11 @@ class SimulatorNode(Node):
         self._clock_pub = (analysis_publisher(self, ClockMsg, "/clock", CLOCK_QOS)
                            if self.owns_clock else None)
         self._states_pub = None
-        self._actuator_sub = None
         if self.actuated:
             self._states_pub = self.create_publisher(JointState, "actuator_states",
                                                      ODOMETRY_PUBLISHER_QOS)
-            self._actuator_sub = self.create_subscription(
+            self._command_sub = self.create_subscription(
                 JointState, "actuator_commands", self._on_actuator_command, COMMAND_QOS)
-            self._command_sub = self._actuator_sub
         else:
             self._command_sub = self.create_subscription(Wrench, "cmd_wrench",
                                                          self._on_command, COMMAND_QOS)
@@ -257,13 +255,11 @@ class SimulatorNode(Node):
         cfg = self.config
         if self._odom_pub.get_subscription_count() < cfg.min_odom_subscribers:
             return False
-        gated = [self._fu_pub, self._delta_pub, self._applied_pub]
-        if self._actuator_sub is not None and cfg.min_odom_subscribers > 0:
-            if self._actuator_sub.get_publisher_count() < 1:
+        if self.actuated and cfg.min_odom_subscribers > 0:
+            if self._command_sub.get_publisher_count() < 1:
                 return False
-            gated.append(self._states_pub)
-        return all(p.get_subscription_count() >= cfg.min_ground_truth_subscribers
-                   for p in gated)
+            return self._ground_truth_ready(self._states_pub)
+        return self._ground_truth_ready()
 
     def _realtime_ready(self) -> bool:
         """Realtime start gate (``min_command_publishers``; 0: start at the first tick).
@@ -282,10 +278,17 @@ class SimulatorNode(Node):
         output = self._pose_pub if self._pose_pub is not None else self._odom_pub
         if output.get_subscription_count() < 1:
             return False
+        return self._ground_truth_ready(self._truth_pub)
+
+    def _ground_truth_ready(self, extra=None) -> bool:
+        """Whether each ``ground_truth/*`` publisher (and ``extra``) has enough subscribers.
+
+        Enough: ``min_ground_truth_subscribers``.
+        """
         gated = [self._fu_pub, self._delta_pub, self._applied_pub]
-        if self._truth_pub is not None:
-            gated.append(self._truth_pub)
-        return all(p.get_subscription_count() >= cfg.min_ground_truth_subscribers
+        if extra is not None:
+            gated.append(extra)
+        return all(p.get_subscription_count() >= self.config.min_ground_truth_subscribers
                    for p in gated)
 
     def _step(self, periods: int = 1) -> None:

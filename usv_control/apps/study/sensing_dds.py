@@ -32,7 +32,7 @@ import yaml
 
 from usv_control.analysis.metrics import compute_metrics
 from usv_control.analysis.sensing_study import SensingSpec
-from usv_control.apps.bringup import NodeSpec, ProcessGroup, ros_environment
+from usv_control.apps.bringup import NodeSpec, ProcessGroup, ros_environment, wait_for
 
 __all__ = ["TOLERANCES", "run_nominal_over_dds"]
 
@@ -111,17 +111,6 @@ def _pace(log_path: Path) -> float | None:
     return float(m.group(1)) / float(m.group(2))
 
 
-def _wait(cond, timeout_s: float, what: str, group: ProcessGroup) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        failed = {n: c for n, c in group.exited().items() if c != 0}
-        if failed:
-            raise RuntimeError(f"{next(iter(failed))} exited while waiting for {what}")
-        if time.monotonic() > deadline:
-            raise TimeoutError(f"timed out after {timeout_s:g} s waiting for {what}")
-        time.sleep(0.05)
-
-
 def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controller: str,
                          out_dir: Path, offline: dict | None, duration_s: float | None = None,
                          domain: int | None = None) -> dict:
@@ -170,9 +159,9 @@ def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controlle
                                  capture_output=True, text=True, timeout=120)
             if arm.returncode != 0:
                 raise RuntimeError("controller did not activate: " + arm.stderr.strip())
-            sim = group.start(NodeSpec("usv_simulator", params))
-            _wait(lambda: sim.poll() is not None, duration * 4 + 60.0,
-                  "the simulation to finish", group)
+            group.start(NodeSpec("usv_simulator", params))
+            wait_for(lambda: group.returncode("usv_simulator") is not None,
+                     duration * 4 + 60.0, "the simulation to finish", group)
             codes = group.stop()
     except (RuntimeError, TimeoutError, subprocess.TimeoutExpired) as exc:
         return {"ok": False, "lines": [f"The DDS run failed: {exc}"], "bag": str(bag)}
