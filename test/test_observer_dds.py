@@ -97,6 +97,12 @@ def test_pose_only_simulator_observer_controller_track(tmp_path: Path) -> None:
 
     env = ros_env(82, tmp_path)
     cfg = _params_file(tmp_path)
+    # the realtime start gate: simulated time starts once the controller's command publisher
+    # and the observer's pose subscription are matched, so no start-up stall of the four
+    # processes is integrated under zero thrust
+    doc = yaml.safe_load(cfg.read_text())
+    doc["usv_simulator"]["ros__parameters"]["min_command_publishers"] = 1
+    cfg.write_text(yaml.safe_dump(doc))
     with processes(env, tmp_path) as start, probe(env) as p:
         truth = p.record(Odometry, "ground_truth/odom", ANALYSIS_QOS)
         estimates = p.record(Odometry, "odom", ANALYSIS_QOS)  # deep and reliable: all of them
