@@ -32,11 +32,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from fractions import Fraction
 from typing import Any
 
 import numpy as np
 
-from usv_msgs_py.frames import quaternion_to_yaw, yaw_to_quaternion
+from usv_msgs_py.frames import quaternion_to_yaw
 
 __all__ = [
     "BODY_FRAME",
@@ -44,7 +45,7 @@ __all__ = [
     "InvalidMessage",
     "check_finite",
     "check_frame",
-    "set_yaw",
+    "seconds_to_nanoseconds",
     "stamp_nanoseconds",
     "vec3_in",
     "yaw_of",
@@ -104,6 +105,21 @@ def stamp_nanoseconds(sec: int, nanosec: int) -> int:
     return sec * NS_PER_S + nanosec
 
 
+def seconds_to_nanoseconds(t: float) -> int:
+    """Exact integer nanoseconds of ``t`` [s], rounded half-even on its binary value.
+
+    Raises:
+        ValueError: if ``t`` is negative or not finite.
+    """
+    t_f = float(t)
+    if not math.isfinite(t_f):
+        raise ValueError(f"time must be finite, got {t_f}")
+    if t_f < 0.0:
+        raise ValueError(f"time must be non-negative, got {t_f}")
+    # Exact: Fraction holds the binary value of t; round() is round-half-even on it.
+    return round(Fraction(t_f) * NS_PER_S)
+
+
 def check_finite(values: Sequence[float], what: str) -> None:
     """Raise :class:`InvalidMessage` if any of ``values`` is NaN or infinite."""
     if not all(math.isfinite(v) for v in values):
@@ -136,8 +152,3 @@ def yaw_of(q: Any, what: str) -> float:
         return quaternion_to_yaw(*comps)
     except ValueError as exc:
         raise InvalidMessage(f"{what}: {exc}") from None
-
-
-def set_yaw(q: Any, yaw: float) -> None:
-    """Write the yaw-only quaternion of the ENU ``yaw`` [rad] into ``q`` in place."""
-    q.x, q.y, q.z, q.w = yaw_to_quaternion(yaw)

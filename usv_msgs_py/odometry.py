@@ -20,9 +20,7 @@ from usv_msgs_py.conventions import (
     WORLD_FRAME,
     check_finite,
     check_frame,
-    set_yaw,
     vec3_in,
-    yaw_of,
 )
 from usv_msgs_py.covariance import (
     UNOBSERVED_VARIANCE,
@@ -31,8 +29,9 @@ from usv_msgs_py.covariance import (
     twist_covariance_from_ros,
     twist_covariance_to_ros,
 )
-from usv_msgs_py.frames import enu_pose_to_ned, flu_to_frd, frd_to_flu, ned_pose_to_enu
+from usv_msgs_py.frames import flu_to_frd, frd_to_flu
 from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
+from usv_msgs_py.wire import read_pose, write_pose
 
 __all__ = [
     "covariances_from_odometry",
@@ -76,15 +75,12 @@ def odometry_from_state(
     Raises:
         ValueError: on a wrong shape, non-finite values or a negative stamp.
     """
-    enu = ned_pose_to_enu(vec3_in(eta, "eta"))
     flu = frd_to_flu(vec3_in(nu, "nu"))
     msg = Odometry()
     msg.header.stamp = seconds_to_time(stamp_s)
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
-    pos = msg.pose.pose.position
-    pos.x, pos.y, pos.z = float(enu[0]), float(enu[1]), 0.0
-    set_yaw(msg.pose.pose.orientation, float(enu[2]))
+    write_pose(msg.pose.pose, eta)
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
     lin.x, lin.y, lin.z = float(flu[0]), float(flu[1]), 0.0
     ang.x, ang.y, ang.z = 0.0, 0.0, float(flu[2])
@@ -121,12 +117,9 @@ def state_from_odometry(
     check_frame(msg.header.frame_id, frame_id, "header.frame_id")
     check_frame(msg.child_frame_id, child_frame_id, "child_frame_id")
     stamp_s = time_to_seconds(msg.header.stamp)
-    p = msg.pose.pose.position
-    check_finite((p.x, p.y, p.z), "pose position")
-    yaw = yaw_of(msg.pose.pose.orientation, "pose orientation")
+    eta = read_pose(msg.pose.pose)
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
     check_finite((lin.x, lin.y, lin.z, ang.x, ang.y, ang.z), "twist")
-    eta = enu_pose_to_ned([p.x, p.y, yaw])
     nu = flu_to_frd([lin.x, lin.y, ang.z])
     return eta, nu, stamp_s
 

@@ -13,10 +13,10 @@ import numpy as np
 from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
-from usv_msgs_py.conventions import WORLD_FRAME, set_yaw
-from usv_msgs_py.frames import ned_pose_to_enu
+from usv_msgs_py.conventions import WORLD_FRAME
 from usv_msgs_py.path_arrays import reference_from_arrays
-from usv_msgs_py.stamps import seconds_to_nanoseconds, seconds_to_time
+from usv_msgs_py.stamps import nanoseconds_to_time, seconds_to_time
+from usv_msgs_py.wire import path_fields_from_reference
 
 __all__ = [
     "path_from_reference",
@@ -49,29 +49,19 @@ def path_from_reference(
         ValueError: on inconsistent shapes, an empty reference, non-finite values, negative
             or non-increasing stamps.
     """
-    stamps = np.asarray(stamps_s, dtype=float)
-    poses = np.asarray(poses_ned, dtype=float)
-    if stamps.ndim != 1 or stamps.size == 0:
-        raise ValueError(f"stamps_s must have shape (N,), N >= 1, got {stamps.shape}")
-    if poses.shape != (stamps.size, 3):
-        raise ValueError(f"poses_ned must have shape ({stamps.size}, 3), got {poses.shape}")
-    if not np.all(np.isfinite(poses)):
-        raise ValueError("poses_ned must be finite")
-    ns = [seconds_to_nanoseconds(t) for t in stamps]
-    for k in range(1, len(ns)):
-        if ns[k] <= ns[k - 1]:
-            raise ValueError(f"stamps_s not strictly increasing at index {k}")
-    enu = ned_pose_to_enu(poses)
+    ns, position, orientation = path_fields_from_reference(stamps_s, poses_ned)
     msg = Path()
     msg.header.frame_id = frame_id
-    msg.header.stamp = seconds_to_time(stamps[0] if header_stamp_s is None else header_stamp_s)
+    msg.header.stamp = (nanoseconds_to_time(ns[0]) if header_stamp_s is None
+                        else seconds_to_time(header_stamp_s))
     out = []
-    for t, (x, y, yaw) in zip(stamps, enu):
+    for k, t_ns in enumerate(ns):
         ps = PoseStamped()
         ps.header.frame_id = frame_id
-        ps.header.stamp = seconds_to_time(float(t))
-        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = float(x), float(y), 0.0
-        set_yaw(ps.pose.orientation, float(yaw))
+        ps.header.stamp = nanoseconds_to_time(t_ns)
+        p, q = ps.pose.position, ps.pose.orientation
+        p.x, p.y, p.z = (float(c) for c in position[k])
+        q.x, q.y, q.z, q.w = (float(c) for c in orientation[k])
         out.append(ps)
     msg.poses = out
     return msg

@@ -15,14 +15,14 @@ from typing import Any
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped
 
-from usv_msgs_py.conventions import WORLD_FRAME, check_finite, check_frame, set_yaw, vec3_in, yaw_of
+from usv_msgs_py.conventions import WORLD_FRAME, check_frame
 from usv_msgs_py.covariance import (
     UNOBSERVED_VARIANCE,
     pose_covariance_from_ros,
     pose_covariance_to_ros,
 )
-from usv_msgs_py.frames import enu_pose_to_ned, ned_pose_to_enu
 from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
+from usv_msgs_py.wire import read_pose, write_pose
 
 __all__ = ["pose_from_pose_with_covariance", "pose_with_covariance_from_pose"]
 
@@ -50,13 +50,10 @@ def pose_with_covariance_from_pose(
     Raises:
         ValueError: On a wrong shape, a non-finite pose or a negative stamp.
     """
-    enu = ned_pose_to_enu(vec3_in(eta, "eta"))
     msg = PoseWithCovarianceStamped()
     msg.header.stamp = seconds_to_time(stamp_s)
     msg.header.frame_id = frame_id
-    pos = msg.pose.pose.position
-    pos.x, pos.y, pos.z = float(enu[0]), float(enu[1]), 0.0
-    set_yaw(msg.pose.pose.orientation, float(enu[2]))
+    write_pose(msg.pose.pose, eta)
     msg.pose.covariance = pose_covariance_to_ros(covariance, unobserved)
     return msg
 
@@ -84,8 +81,5 @@ def pose_from_pose_with_covariance(
     """
     check_frame(msg.header.frame_id, frame_id, "header.frame_id")
     stamp_s = time_to_seconds(msg.header.stamp)
-    p = msg.pose.pose.position
-    check_finite((p.x, p.y, p.z), "pose position")
-    yaw = yaw_of(msg.pose.pose.orientation, "pose orientation")
-    eta = enu_pose_to_ned([p.x, p.y, yaw])
+    eta = read_pose(msg.pose.pose)
     return eta, pose_covariance_from_ros(msg.pose.covariance), stamp_s

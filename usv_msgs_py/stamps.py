@@ -8,15 +8,13 @@ nanosecond. Needs ``builtin_interfaces``; the reader raises
 
 from __future__ import annotations
 
-import math
-from fractions import Fraction
-
 from builtin_interfaces.msg import Time
 
-from usv_msgs_py.conventions import NS_PER_S, stamp_nanoseconds
+from usv_msgs_py.conventions import NS_PER_S, seconds_to_nanoseconds, stamp_nanoseconds
 
 __all__ = [
     "NS_PER_S",
+    "nanoseconds_to_time",
     "seconds_to_nanoseconds",
     "seconds_to_time",
     "time_to_nanoseconds",
@@ -61,21 +59,6 @@ def time_to_seconds(stamp: Time) -> float:
     return time_to_nanoseconds(stamp) / NS_PER_S
 
 
-def seconds_to_nanoseconds(t: float) -> int:
-    """Exact integer nanoseconds of ``t`` [s], rounded half-even on its binary value.
-
-    Raises:
-        ValueError: if ``t`` is negative or not finite.
-    """
-    t_f = float(t)
-    if not math.isfinite(t_f):
-        raise ValueError(f"time must be finite, got {t_f}")
-    if t_f < 0.0:
-        raise ValueError(f"time must be non-negative, got {t_f}")
-    # Exact: Fraction holds the binary value of t; round() is round-half-even on it.
-    return round(Fraction(t_f) * NS_PER_S)
-
-
 def seconds_to_time(t: float) -> Time:
     """Convert seconds to a ``builtin_interfaces/Time``, rounded to the nearest nanosecond.
 
@@ -91,8 +74,18 @@ def seconds_to_time(t: float) -> Time:
     Raises:
         ValueError: if ``t`` is negative, not finite, or beyond the int32 ``sec`` range.
     """
-    total = seconds_to_nanoseconds(t)
-    sec, nsec = divmod(total, NS_PER_S)
+    return nanoseconds_to_time(seconds_to_nanoseconds(t))
+
+
+def nanoseconds_to_time(ns: int) -> Time:
+    """Convert integer nanoseconds [ns] to a ``builtin_interfaces/Time``.
+
+    Raises:
+        ValueError: if ``ns`` is negative or beyond the int32 ``sec`` range.
+    """
+    if ns < 0:
+        raise ValueError(f"time must be non-negative, got {ns} ns")
+    sec, nsec = divmod(int(ns), NS_PER_S)
     if sec > _INT32_MAX:
-        raise ValueError(f"time {t} s overflows builtin_interfaces/Time.sec (int32)")
+        raise ValueError(f"time {ns / NS_PER_S} s overflows builtin_interfaces/Time.sec (int32)")
     return Time(sec=int(sec), nanosec=int(nsec))

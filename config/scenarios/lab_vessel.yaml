@@ -119,7 +119,10 @@ usv_allocator:
 usv_experiment:
   ros__parameters:
     duration_s: 63.0                  # one lap
-    reference_pipeline: analytic
+    # the reference and the state as the nodes' messages carry them (a Path, nanosecond
+    # stamps, quaternion headings): offline is then the DDS demo bit for bit; with the
+    # analytic reference this saturated loop drifts apart by round-off (docs/actuators.md)
+    reference_pipeline: path
     position_band_m: 0.01
     heading_band_rad: 0.01
     steady_window_s: 10.0

@@ -25,6 +25,7 @@ from usv_control.analysis.runlog import RunLog
 from usv_control.control.allocation import AllocatorConfig, ThrustAllocator
 from usv_control.control.controllers import ControllerConfig, make_controller
 from usv_control.control.trajectories import Reference
+from usv_msgs_py.wire import state_through_odometry
 from usv_sim.actuated import ActuatedSimulation
 from usv_sim.actuators import CyberShip2ActuatorParams, CyberShip2Actuators
 from usv_sim.cybership2 import CyberShip2
@@ -77,8 +78,8 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
                       actuators: CyberShip2ActuatorParams,
                       allocator: AllocatorConfig | None = None, name: str = "",
                       progress: Callable[[str], None] | None = None,
-                      allocator_actuators: CyberShip2ActuatorParams | None = None
-                      ) -> tuple[RunLog, ActuatorTrace, dict]:
+                      allocator_actuators: CyberShip2ActuatorParams | None = None,
+                      wire: bool = False) -> tuple[RunLog, ActuatorTrace, dict]:
     """Run one closed loop through the allocator and the actuator model.
 
     Args:
@@ -98,6 +99,12 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
         progress: Called with a one-line status every 10 % (None: silent).
         allocator_actuators: The actuator set the allocator believes in (default:
             ``actuators``, the simulated one).
+        wire: Give the controller (and the log) the state and time as the nodes' messages
+            carry them (:func:`usv_msgs_py.wire.state_through_odometry`: the heading through
+            a quaternion, the stamp to the nanosecond) and sample the reference at that
+            time, one step at a time, as the controller node does; with a reference read
+            from a Path (:func:`usv_msgs_py.wire.reference_through_path`) this is the DDS
+            loop bit for bit. False: the exact simulated state at ``k * control_period_s``.
 
     Returns:
         ``(log, trace, info)``: the :class:`RunLog` (``tau`` is the controller's command),
@@ -110,7 +117,7 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
     alloc = ThrustAllocator(CyberShip2Actuators(allocator_actuators or actuators), allocator)
     steps = int(round(duration_s / control_period_s))
     times = np.arange(steps + 1) * control_period_s
-    refs = reference.sample_many(times)
+    refs = None if wire else reference.sample_many(times)
     recorder = LogRecorder(steps + 1)
     trace = ActuatorTrace(times.copy(), *(np.full((steps + 1, m), np.nan)
                                           for m in (3, 5, 3)),
@@ -122,18 +129,24 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
     meter = StepProgress(progress, steps, name)
     n = 0
     for k in range(steps + 1):
-        t = float(times[k])
-        eta, nu = vessel.eta, vessel.nu
-        x_r, x_r_dot, x_r_ddot = refs[0][k], refs[1][k], refs[2][k]
+        if wire:
+            eta, nu, t = state_through_odometry(vessel.eta, vessel.nu, vessel.t)
+            ref = reference.sample(t)
+            x_r, x_r_dot, x_r_ddot = ref.x_r, ref.x_r_dot, ref.x_r_ddot
+        else:
+            t, eta, nu = float(times[k]), vessel.eta, vessel.nu
+            x_r, x_r_dot, x_r_ddot = refs[0][k], refs[1][k], refs[2][k]
         try:
             tau = law.step(t, eta, nu, x_r, x_r_dot, x_r_ddot)
         except ArithmeticError:
             diverged = t
             break
         recorder(BatchStep(k, t, eta, nu, x_r, x_r_dot, x_r_ddot, tau, law.state,
-                           vessel.current_disturbance(), active, hull.plant))
+                           vessel.current_disturbance(), active, hull.plant,
+                           (vessel.eta, vessel.nu) if wire else None))
         result = alloc.allocate(tau, float(nu[0]), dt=control_period_s)
         law.feed_achieved(result.achieved)
+        trace.t[k] = t
         trace.requested[k], trace.commands[k], trace.achieved[k] = (tau, result.commands,
                                                                     result.achieved)
         trace.feasible[k], trace.refused[k] = result.feasible, result.refused

@@ -60,6 +60,8 @@ class BatchStep:
         active: Vessels not yet diverged, bool of the batch shape (0-d for one vessel);
             valid during the call (the runner updates it in place).
         plant: The simulated plant (for :meth:`f_u`).
+        truth: The true ``(eta, nu)`` where ``eta``, ``nu`` are what the controller was
+            given (as a message carried them), else None.
     """
 
     k: int
@@ -74,10 +76,15 @@ class BatchStep:
     delta: np.ndarray
     active: np.ndarray
     plant: CyberShip2
+    truth: tuple[np.ndarray, np.ndarray] | None = None
 
     def f_u(self) -> np.ndarray:
-        """True lumped uncertainty [m/s^2, m/s^2, rad/s^2] (world), computed on demand."""
-        return self.plant.lumped_uncertainty(self.eta, self.nu, self.delta)
+        """True lumped uncertainty [m/s^2, m/s^2, rad/s^2] (world), computed on demand.
+
+        Of the true state: :attr:`truth` where given, else ``eta`` and ``nu``.
+        """
+        eta, nu = self.truth if self.truth is not None else (self.eta, self.nu)
+        return self.plant.lumped_uncertainty(eta, nu, self.delta)
 
 
 Recorder = Callable[[BatchStep], None]

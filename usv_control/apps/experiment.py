@@ -25,6 +25,7 @@ from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.bounds import total_time_bound
 from usv_control.control.controllers import ControllerConfig
 from usv_control.control.trajectories import Reference, SampledReference, sample_poses
+from usv_msgs_py.wire import reference_through_path
 from usv_sim.actuators import CyberShip2ActuatorParams
 from usv_sim.parameters import parameter_set
 
@@ -94,14 +95,16 @@ def reference_for(scenario: Scenario) -> Reference:
     """The reference the controller sees: analytic, or rebuilt from a sampled path.
 
     The ``path`` pipeline samples exactly what the trajectory node publishes (one path of
-    ``horizon_s`` from t = 0) and rebuilds it as the controller node does.
+    ``horizon_s`` from t = 0), passes it through the Path message's arithmetic
+    (:func:`usv_msgs_py.wire.reference_through_path`: nanosecond stamps, quaternion
+    headings) and rebuilds it as the controller node does.
     """
     reference = make_reference(scenario.trajectory)
     if scenario.experiment.reference_pipeline is ReferencePipeline.ANALYTIC:
         return reference
     stamps, poses = sample_poses(reference, 0.0, scenario.trajectory_node.horizon_s,
                                  scenario.trajectory.path_period_s)
-    return SampledReference(stamps, poses)
+    return SampledReference(*reference_through_path(stamps, poses))
 
 
 def simulate(run: RunSpec, reference: Reference, duration_s: float, control_period_s: float,
@@ -123,13 +126,15 @@ def simulate(run: RunSpec, reference: Reference, duration_s: float, control_peri
 
 
 def simulate_run(run: RunSpec, reference: Reference, duration_s: float,
-                 control_period_s: float, progress: Progress | None = _stderr
-                 ) -> tuple[RunLog, object | None]:
+                 control_period_s: float, progress: Progress | None = _stderr,
+                 wire: bool = False) -> tuple[RunLog, object | None]:
     """:func:`simulate`, also returning the actuator trace of an actuated run (else None).
 
     An actuated run (``run.actuators``) is :func:`usv_control.analysis.actuated.
     simulate_actuated`: allocator at the control rate with the current surge speed, its
-    achieved wrench fed back to the controller, servos and force model in the plant.
+    achieved wrench fed back to the controller, servos and force model in the plant. With
+    ``wire`` its controller sees the state as the odometry message carries it (the
+    ``path`` reference pipeline: the DDS loop bit for bit); body-wrench runs ignore it.
     """
     sim = run.simulator
     if run.actuators is not None:
@@ -139,7 +144,7 @@ def simulate_run(run: RunSpec, reference: Reference, duration_s: float,
             run.controller, sim.parameter_set, sim.step_s, sim.disturbance_scale,
             sim.initial_pose_ned, sim.initial_velocity, reference, duration_s,
             control_period_s, run.actuators, run.allocator, run.name, progress,
-            run.allocator_actuators)
+            run.allocator_actuators, wire)
         wall = info["wall_time_s"]
         log.meta.update({"description": run.description, "control_period_s": control_period_s,
                          "simulator_step_s": sim.step_s, "plant_parameter_set": sim.parameter_set,
@@ -181,7 +186,8 @@ def run_experiment(scenario: Scenario, out_dir: str | Path,
     for i, run in enumerate(runs, 1):
         if progress is not None:
             progress(f"run {i}/{len(runs)}: {run.name} ({run.description})")
-        log, trace = simulate_run(run, reference, exp.duration_s, period, progress)
+        log, trace = simulate_run(run, reference, exp.duration_s, period, progress,
+                                  wire=exp.reference_pipeline is ReferencePipeline.PATH)
         logs.append(log)
         if trace is not None:
             traces[run.name] = (trace, run)

@@ -26,6 +26,7 @@ from usv_control.control.trajectories import SampledReference
 from usv_msgs_py.conventions import InvalidMessage
 from usv_msgs_py.odometry import state_from_odometry
 from usv_msgs_py.path import reference_from_path
+from usv_msgs_py.path_arrays import stamps_to_seconds
 from usv_msgs_py.stamps import time_to_nanoseconds
 from usv_msgs_py.vector3 import array_from_vector3
 from usv_msgs_py.wrench import tau_from_wrench, tau_from_wrench_stamped
@@ -152,7 +153,7 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
     else:
         raise BagContentError(f"{bag}: no commands on {topics['command']} or {topics['cmd']}")
     keep = np.isfinite(tau).all(axis=1)
-    t_abs = stamps * 1e-9
+    t_abs = stamps_to_seconds(stamps)  # what a node reads from each stamp
     covered = np.array([any(r.covers(t) for r in refs) for t in t_abs])
     keep &= covered
     if not keep.any():

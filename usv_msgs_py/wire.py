@@ -1,0 +1,168 @@
+"""What the nodes' messages make of a state and a path, without ROS (the wire's arithmetic).
+
+A controller node never sees the simulator's floats; it sees what a ``nav_msgs/Odometry`` and
+a ``nav_msgs/Path`` carry:
+
+* a heading goes out as the ENU yaw quaternion ``(0, 0, sin(yaw/2), cos(yaw/2))`` and comes
+  back through ``atan2`` (:func:`usv_msgs_py.frames.quaternion_to_yaw`): about 1e-16 rad off;
+* a time goes out rounded to the nearest integer nanosecond and comes back as the float
+  nearest ``ns / 1e9``, not as the sender's float;
+* positions, velocities and wrenches only change sign (NED/FRD <-> ENU/FLU), which is exact.
+
+The message writers and readers (:func:`usv_msgs_py.odometry.odometry_from_state`,
+:func:`~usv_msgs_py.odometry.state_from_odometry`, :func:`usv_msgs_py.path.path_from_reference`
+and :func:`usv_msgs_py.path_arrays.reference_from_arrays`, which the raw-CDR path decoder of
+the controller node uses) are built on the pieces below, so an offline loop that passes its
+state and reference through :func:`state_through_odometry` and :func:`reference_through_path`
+gives its controller bit for bit the inputs a node gets over DDS. A saturated closed loop
+amplifies 1e-16 into visible differences over a lap; with these it does not have to.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+from typing import Any
+
+import numpy as np
+
+from usv_msgs_py.conventions import (
+    NS_PER_S,
+    WORLD_FRAME,
+    check_finite,
+    seconds_to_nanoseconds,
+    vec3_in,
+    yaw_of,
+)
+from usv_msgs_py.frames import (
+    enu_pose_to_ned,
+    flu_to_frd,
+    frd_to_flu,
+    ned_pose_to_enu,
+    yaw_to_quaternion,
+)
+from usv_msgs_py.path_arrays import reference_from_arrays
+
+__all__ = [
+    "path_fields_from_reference",
+    "pose_from_wire",
+    "pose_to_wire",
+    "read_pose",
+    "reference_through_path",
+    "seconds_through_stamp",
+    "state_through_odometry",
+    "write_pose",
+]
+
+Quaternion = tuple[float, float, float, float]
+
+
+def pose_to_wire(eta: Any) -> tuple[float, float, Quaternion]:
+    """ENU position ``(x east, y north)`` [m] and yaw quaternion ``(x, y, z, w)`` of a NED pose.
+
+    Raises:
+        ValueError: on a wrong shape or non-finite values.
+    """
+    enu = ned_pose_to_enu(vec3_in(eta, "eta"))
+    return float(enu[0]), float(enu[1]), yaw_to_quaternion(float(enu[2]))
+
+
+def pose_from_wire(x_east: float, y_north: float, yaw_enu: float) -> np.ndarray:
+    """NED pose ``[x m, y m, psi rad]`` of an ENU position and the yaw read from a quaternion."""
+    return enu_pose_to_ned([x_east, y_north, yaw_enu])
+
+
+def write_pose(pose: Any, eta: Any) -> None:
+    """Write a NED pose into a ``geometry_msgs/Pose``-like ``pose`` (ENU, z = 0) in place.
+
+    Raises:
+        ValueError: on a wrong shape or non-finite values.
+    """
+    x, y, q = pose_to_wire(eta)
+    pose.position.x, pose.position.y, pose.position.z = x, y, 0.0
+    o = pose.orientation
+    o.x, o.y, o.z, o.w = q
+
+
+def read_pose(pose: Any) -> np.ndarray:
+    """NED pose ``[x m, y m, psi rad]`` of a ``geometry_msgs/Pose``-like ``pose`` (world ENU).
+
+    z and roll/pitch are ignored but must be finite.
+
+    Raises:
+        InvalidMessage: on a non-finite position, a non-finite, zero-norm or
+            x-axis-vertical quaternion.
+    """
+    p = pose.position
+    check_finite((p.x, p.y, p.z), "pose position")
+    return pose_from_wire(p.x, p.y, yaw_of(pose.orientation, "pose orientation"))
+
+
+def seconds_through_stamp(t: float) -> float:
+    """The time [s] a receiver reads from a stamp written at ``t`` [s] (nearest nanosecond)."""
+    return seconds_to_nanoseconds(t) / NS_PER_S
+
+
+def state_through_odometry(eta: Any, nu: Any, t: float
+                           ) -> tuple[np.ndarray, np.ndarray, float]:
+    """``(eta, nu, t)`` as a controller reads them back from the Odometry written of them.
+
+    Args:
+        eta: world NED pose ``[x m, y m, psi rad]``.
+        nu: body FRD velocity ``[u m/s, v m/s, r rad/s]``.
+        t: stamp [s], non-negative.
+    """
+    pose = SimpleNamespace(position=SimpleNamespace(), orientation=SimpleNamespace())
+    write_pose(pose, eta)
+    flu = frd_to_flu(vec3_in(nu, "nu"))
+    eta_in = read_pose(pose)
+    nu_in = flu_to_frd([float(flu[0]), float(flu[1]), float(flu[2])])
+    return eta_in, nu_in, seconds_through_stamp(t)
+
+
+def path_fields_from_reference(stamps_s: Any, poses_ned: Any
+                               ) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """The fields of a Path of a sampled NED reference: stamps, ENU positions, quaternions.
+
+    Args:
+        stamps_s: desired times [s], shape ``(N,)``, N >= 1, non-negative and strictly
+            increasing (also after rounding to nanoseconds).
+        poses_ned: desired NED poses ``[x m, y m, psi rad]``, shape ``(N, 3)``.
+
+    Returns:
+        ``(ns, position, orientation)``: integer nanosecond stamps, ENU positions
+        ``(N, 3)`` [m] (z = 0) and yaw quaternions ``(N, 4)`` ``[x, y, z, w]``.
+
+    Raises:
+        ValueError: on inconsistent shapes, an empty reference, non-finite values, negative
+            or non-increasing stamps.
+    """
+    stamps = np.asarray(stamps_s, dtype=float)
+    poses = np.asarray(poses_ned, dtype=float)
+    if stamps.ndim != 1 or stamps.size == 0:
+        raise ValueError(f"stamps_s must have shape (N,), N >= 1, got {stamps.shape}")
+    if poses.shape != (stamps.size, 3):
+        raise ValueError(f"poses_ned must have shape ({stamps.size}, 3), got {poses.shape}")
+    if not np.all(np.isfinite(poses)):
+        raise ValueError("poses_ned must be finite")
+    ns = [seconds_to_nanoseconds(t) for t in stamps]
+    for k in range(1, len(ns)):
+        if ns[k] <= ns[k - 1]:
+            raise ValueError(f"stamps_s not strictly increasing at index {k}")
+    enu = ned_pose_to_enu(poses)
+    position = np.zeros((stamps.size, 3))
+    position[:, :2] = enu[:, :2]
+    orientation = np.array([yaw_to_quaternion(float(yaw)) for yaw in enu[:, 2]])
+    return ns, position, orientation
+
+
+def reference_through_path(stamps_s: Any, poses_ned: Any, frame_id: str = WORLD_FRAME
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """``(stamps_s, poses_ned)`` as a controller node reads them from the Path written of them.
+
+    The Path is built as :func:`usv_msgs_py.path.path_from_reference` builds it and read as
+    the node's raw-CDR decoder reads it (:func:`usv_msgs_py.path_arrays.reference_from_arrays`).
+    """
+    ns, position, orientation = path_fields_from_reference(stamps_s, poses_ned)
+    sec, nanosec = np.divmod(np.asarray(ns, dtype=np.int64), NS_PER_S)
+    return reference_from_arrays(frame_id, {frame_id: 0}, sec, nanosec, position, orientation,
+                                 frame_id)
