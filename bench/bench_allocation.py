@@ -12,7 +12,9 @@
   thrust allocator and the actuator model of config/scenarios/lab_vessel.yaml
   (:func:`usv_control.analysis.actuated.simulate_actuated`), same duration, alternated within
   this run (best of ``repeats`` each): both real-time factors, ``slowdown`` (actuated wall
-  time over body-wrench wall time, minus 1) and the per-step cost over the reference.
+  time over body-wrench wall time, minus 1) and the per-step cost over the reference;
+  ``plants_alone``: the two plants without controller and allocator (the servos and the
+  force model at every integration step against a held body wrench), the same hull.
 * ``reference_workload_us``: the same run's cost of 10 000 numpy 3x3 matrix-vector products,
   so results of different days (the machine's speed varies up to 6x) can be compared as ratios
   (``median_over_reference``).
@@ -41,7 +43,10 @@ from usv_control.analysis.actuated import simulate_actuated  # noqa: E402
 from usv_control.apps.experiment import RunSpec, reference_for, simulate_run  # noqa: E402
 from usv_control.config.scenario import load_scenario  # noqa: E402
 from usv_control.control.allocation import ThrustAllocator  # noqa: E402
+from usv_sim.actuated import ActuatedSimulation  # noqa: E402
 from usv_sim.actuators import CS2_ACTUATORS, CyberShip2Actuators  # noqa: E402
+from usv_sim.parameters import parameter_set  # noqa: E402
+from usv_sim.simulation import VesselSimulation  # noqa: E402
 
 PAPER = ROOT / "config" / "scenarios" / "paper.yaml"
 LAB = ROOT / "config" / "scenarios" / "lab_vessel.yaml"
@@ -152,6 +157,53 @@ def bench_closed_loop(duration_s: float, repeats: int, ref_us: float) -> dict:
     return out
 
 
+def bench_plants(duration_s: float, repeats: int) -> dict:
+    """The plants alone, same hull and step: a held body wrench against held actuator commands.
+
+    The actuator mode adds the servos and the force model to every integration step; this is
+    its cost without the controller and the allocator (best of ``repeats`` each, alternated).
+    """
+    paper = load_scenario(PAPER)
+    sim = paper.simulator
+    command = np.array([60.0, 60.0, 20.0, 0.1, 0.1])  # rad/s, rad: ahead, turning
+    model = CyberShip2Actuators()
+    tau = model.wrench(command, 0.0)
+
+    def hull() -> VesselSimulation:
+        return VesselSimulation(parameter_set(sim.parameter_set), sim.step_s,
+                                sim.disturbance_scale, np.asarray(sim.initial_pose_ned, float),
+                                np.asarray(sim.initial_velocity, float))
+
+    def body() -> float:
+        h = hull()
+        h.set_command(tau)
+        start = time.perf_counter()
+        for _ in range(round(duration_s / DT)):
+            h.advance(DT)
+        return time.perf_counter() - start
+
+    def actuated() -> float:
+        a = ActuatedSimulation(hull())
+        a.set_command(command)
+        start = time.perf_counter()
+        for _ in range(round(duration_s / DT)):
+            a.advance(DT)
+        return time.perf_counter() - start
+
+    walls: dict[str, list[float]] = {"body_wrench": [], "actuators": []}
+    for _ in range(repeats):
+        walls["body_wrench"].append(body())
+        walls["actuators"].append(actuated())
+    steps = round(duration_s / sim.step_s)
+    out: dict = {"duration_s": duration_s, "integration_steps": steps}
+    for key, w in walls.items():
+        out[key] = {"wall_time_s_best": round(min(w), 4),
+                    "per_integration_step_us": round(min(w) / steps * 1e6, 2)}
+    out["actuated_over_body_wall_time"] = round(min(walls["actuators"])
+                                                / min(walls["body_wrench"]), 3)
+    return out
+
+
 def main() -> None:
     """Run the benchmarks and print JSON."""
     parser = argparse.ArgumentParser(description=__doc__)
@@ -168,8 +220,10 @@ def main() -> None:
         "rate_limited_saturating": bench_sequence(n, 2.5),
         "static": bench_static(n // 3),
     }
-    loop = bench_closed_loop(args.duration or (3.0 if args.quick else 20.0),
-                             args.repeats or (1 if args.quick else 3), ref)
+    duration, repeats = args.duration or (3.0 if args.quick else 20.0), args.repeats or (
+        1 if args.quick else 3)
+    loop = bench_closed_loop(duration, repeats, ref)
+    loop["plants_alone"] = bench_plants(duration, repeats)
     for row in result.values():
         row["median_over_reference"] = round(row["median"] / ref, 4)
     report = {

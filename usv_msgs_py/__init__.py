@@ -12,8 +12,9 @@ converters need the ROS message packages and must be imported explicitly from th
 (``sensor_msgs/JointState`` of the actuators); likewise :mod:`usv_msgs_py.qos` (QoS profiles; needs
 ``rclpy.qos``). :mod:`usv_msgs_py.cdr` (a raw-CDR ``nav_msgs/Path`` read straight into the
 reference arrays) and :mod:`usv_msgs_py.path_arrays` (the Path rules it shares with
-:mod:`usv_msgs_py.path`) need no ROS, nor does :mod:`usv_msgs_py.covariance` (the 3x3 <-> 6x6
-covariance maps).
+:mod:`usv_msgs_py.path`) need no ROS, nor do :mod:`usv_msgs_py.covariance` (the 3x3 <-> 6x6
+covariance maps) and :mod:`usv_msgs_py.wire` (what a message round trip does to a state and a
+path, for offline loops that must see what a node sees).
 """
 
 from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, InvalidMessage

@@ -131,12 +131,11 @@ class ActuatedSimulation:
         n = round(duration_s / h)
         if n < 0 or not math.isclose(n * h, duration_s, rel_tol=1e-9, abs_tol=1e-12):
             raise ValueError(f"{duration_s} s is not a multiple of the step {h} s")
-        sim, servos, model, command = self.sim, self.servos, self.model, self.command
+        sim, servos, model, command = self.sim, self.servos, self.model, self.command.tolist()
         tau = self._tau
         for _ in range(n):
-            sim.set_command(tau)
-            sim.advance(h)
-            tau = model.wrench(servos.step(command, h), float(sim.nu[0]))
-            if not np.isfinite(tau).all():  # the hull diverged: see ``healthy``
+            sim.step_under(tau)
+            tau = model.wrench(servos.follow(command, h), float(sim.nu[0]))
+            if not math.isfinite(tau[0] + tau[1] + tau[2]):  # diverged: see ``healthy``
                 break
         self._tau = tau

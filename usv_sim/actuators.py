@@ -274,7 +274,8 @@ class CyberShip2Actuators:
     # ---------------------------------------------------------------- totals
     def forces(self, a: Sequence[float] | np.ndarray, u: float) -> np.ndarray:
         """Actuator forces ``(T1, T2, T3, L1, L2)`` [N] of actuator values ``a`` at ``u``."""
-        n1, n2, n3, d1, d2 = (float(x) for x in a)
+        n1, n2, n3, d1, d2 = (a.tolist() if isinstance(a, np.ndarray) else
+                              [float(x) for x in a])
         t1, t2 = self.thrust(n1, u), self.thrust(n2, u)
         return np.array([t1, t2, self.bow_thrust(n3), self.rudder_lift(d1, t1, u),
                          self.rudder_lift(d2, t2, u)])
@@ -300,6 +301,11 @@ class ActuatorServos:
         self._hi = self.params.upper
         self._rate = self.params.rates
         self._tc = self.params.time_constants
+        self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
+        self._dt = math.nan  # step length of the cached factors below
+        self._decay: list[float] = []
+        self._max_step: list[float] = []
+        self._x: list[float] = []
         self.reset(initial)
 
     def reset(self, initial: Sequence[float] | np.ndarray | None = None) -> None:
@@ -307,12 +313,12 @@ class ActuatorServos:
         x = np.zeros(5) if initial is None else np.array(initial, dtype=float).reshape(5)
         if not np.all(np.isfinite(x)) or np.any(x < self._lo) or np.any(x > self._hi):
             raise ValueError(f"initial actuator values {x.tolist()} outside the limits")
-        self._x = x
+        self._x = x.tolist()
 
     @property
     def values(self) -> np.ndarray:
         """Current actuator values ``(n1, n2, n3, delta1, delta2)`` (a copy)."""
-        return self._x.copy()
+        return np.array(self._x)
 
     def step(self, command: Sequence[float] | np.ndarray, dt: float) -> np.ndarray:
         """Advance by ``dt`` [s] towards ``command``; returns the new values (a copy).
@@ -325,9 +331,36 @@ class ActuatorServos:
         c = np.asarray(command, dtype=float).reshape(-1)
         if c.size != 5 or not np.all(np.isfinite(c)):
             raise ValueError(f"actuator command must be 5 finite numbers, got {c.tolist()}")
-        c = np.clip(c, self._lo, self._hi)
-        x = self._x
-        target = c + (x - c) * np.exp(-dt / self._tc)
-        step = np.clip(target - x, -self._rate * dt, self._rate * dt)
-        self._x = np.clip(x + step, self._lo, self._hi)
-        return self._x.copy()
+        return np.array(self.follow(np.minimum(np.maximum(c, self._lo), self._hi).tolist(),
+                                    dt))
+
+    def follow(self, command: list[float], dt: float) -> list[float]:
+        """:meth:`step` without its checks, in plain floats, for the inner loop of a hold.
+
+        Five scalar updates cost less than the numpy calls on five-element arrays; the
+        arithmetic is the same IEEE operations, so the values are those of :meth:`step`.
+
+        Args:
+            command: 5 finite values already within the position limits (what
+                :meth:`step` makes of a command).
+            dt: Step [s], > 0.
+
+        Returns:
+            The new values, a new list.
+        """
+        if dt != self._dt:  # the factors of one step length, computed once
+            self._dt = dt
+            self._decay = np.exp(-dt / self._tc).tolist()
+            self._max_step = (self._rate * dt).tolist()
+        out = []
+        for x, c, d, m, lo, hi in zip(self._x, command, self._decay, self._max_step,
+                                      self._lo_list, self._hi_list):
+            step = (c + (x - c) * d) - x
+            if step > m:
+                step = m
+            elif step < -m:
+                step = -m
+            v = x + step
+            out.append(lo if v < lo else hi if v > hi else v)
+        self._x = out
+        return out

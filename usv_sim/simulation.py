@@ -84,12 +84,26 @@ class VesselSimulation:
         if n < 0 or not math.isclose(n * self.step_s, duration_s, rel_tol=1e-9,
                                      abs_tol=1e-12):
             raise ValueError(f"{duration_s} s is not a multiple of the step {self.step_s} s")
-        eta, nu, tau, h = self.eta, self.nu, self.tau, self.step_s
+        self._integrate(self.tau, n)
+
+    def step_under(self, tau: np.ndarray) -> None:
+        """One integration step under ``tau`` [N, N, N m] (body), which is held from now on.
+
+        The inner loop of a caller that computes the wrench at every step (the actuator
+        mode): ``tau`` is taken as it is, the right shape and finite, without the checks of
+        :meth:`set_command`, and must not be modified afterwards.
+        """
+        self.tau = tau
+        self._integrate(tau, 1)
+
+    def _integrate(self, tau: np.ndarray, n: int) -> None:
+        eta, nu, h, steps = self.eta, self.nu, self.step_s, self._steps
+        rk4, disturbance = self.plant.rk4_step, self.disturbance
         for _ in range(n):
-            eta, nu = self.plant.rk4_step(eta, nu, tau, h, self._steps * h, self.disturbance)
-            self._steps += 1
-        self.eta, self.nu = eta, nu
-        self.t = self._steps * h  # integer step count: no drift of the clock
+            eta, nu = rk4(eta, nu, tau, h, steps * h, disturbance)
+            steps += 1
+        self.eta, self.nu, self._steps = eta, nu, steps
+        self.t = steps * h  # integer step count: no drift of the clock
 
     def current_disturbance(self) -> np.ndarray:
         """Body disturbance ``delta(t)`` [N, N, N m] now."""
