@@ -13,6 +13,12 @@ The bags are made here: ``nav_msgs/Odometry`` (the stack's largest stream messag
 * ``max_sustained_messages_per_s``: the highest bag message rate (1 kHz x rate) that kept up.
 * ``as_fast_as_possible``: the same bag at rate 1e9 (every target at once): the replay's
   throughput in messages per second, without and with ``--clock``.
+* ``bare_publish_loop``: the floor, ``bench/bare_publish.py``: the same bytes through the
+  same publishers back to back (no schedule, no clock reads, no sleeps), without and with
+  ``/clock``; ``as_fast_as_possible_over_bare`` is the replay's rate over it.
+* ``target_paced_at_0_9_of_bare`` (issue 13): the replay with ``--clock`` paced at 0.9 of the
+  bare loop's rate measured in this run; ``met`` if its median lateness and the median over
+  its last 10 % are both <= 1 ms.
 * ``recorder``: a bag replayed as fast as possible into ``usv_recorder`` (queue depth and the
   replayed writer's history hold the whole bag, so nothing may be lost): messages written and
   the recorder's throughput, from the span of its reception stamps. If the replay is the
@@ -105,8 +111,11 @@ def _lateness(schedule_csv: Path) -> dict:
             "achieved_messages_per_s": round((late_ms.size - 1) / span, 1)}
 
 
-def replay_to_probe(bag: Path, rate: float, domain: int, tmp: Path, *extra: str) -> dict:
-    """Replay ``bag`` at ``rate`` to a reliable raw subscriber in this process."""
+def _to_probe(cmd: list[str], domain: int, tmp: Path, name: str) -> tuple[int, str]:
+    """Run ``cmd`` (a publisher of ``/odom``) against a raw reliable subscriber here.
+
+    Returns the messages received and the command's output.
+    """
     import rclpy
     from nav_msgs.msg import Odometry
     from rclpy.context import Context
@@ -124,16 +133,15 @@ def replay_to_probe(bag: Path, rate: float, domain: int, tmp: Path, *extra: str)
         got[0] += 1
 
     node.create_subscription(Odometry, "/odom", count, QoSProfile(depth=10000), raw=True)
-    schedule = tmp / f"schedule_{domain}_{rate:g}.csv"
-    log = (tmp / f"replay_{domain}_{rate:g}.log").open("w")
-    proc = subprocess.Popen(_replay_cmd(bag, rate, "--schedule-csv", str(schedule), *extra),
-                            env=_env(domain, tmp), cwd=ROOT, stdout=log, stderr=subprocess.STDOUT)
+    log = (tmp / f"{name}.log").open("w")
+    proc = subprocess.Popen(cmd, env=_env(domain, tmp), cwd=ROOT, stdout=log,
+                            stderr=subprocess.STDOUT)
     try:
         deadline = time.monotonic() + 600
         while proc.poll() is None:
             ex.spin_once(timeout_sec=0.01)
             if time.monotonic() > deadline:
-                raise RuntimeError("the replay did not end")
+                raise RuntimeError(f"{name} did not end")
         end = time.monotonic() + 1.0
         while time.monotonic() < end:  # the last acknowledged messages
             ex.spin_once(timeout_sec=0.01)
@@ -146,9 +154,27 @@ def replay_to_probe(bag: Path, rate: float, domain: int, tmp: Path, *extra: str)
         rclpy.try_shutdown(context=ctx)
     text = Path(log.name).read_text()
     if proc.returncode != 0:
-        raise RuntimeError(f"replay failed: {text[-2000:]}")
-    return {"rate": rate, **_lateness(schedule), "received": got[0],
-            "all_acknowledged": "not every reader acknowledged" not in text}
+        raise RuntimeError(f"{name} failed: {text[-2000:]}")
+    return got[0], text
+
+
+def replay_to_probe(bag: Path, rate: float, domain: int, tmp: Path, *extra: str) -> dict:
+    """Replay ``bag`` at ``rate`` to a reliable raw subscriber in this process."""
+    schedule = tmp / f"schedule_{domain}_{rate:g}.csv"
+    got, text = _to_probe(_replay_cmd(bag, rate, "--schedule-csv", str(schedule), *extra),
+                          domain, tmp, f"replay_{domain}_{rate:g}")
+    return {"rate": rate, **_lateness(schedule), "received": got,
+            "all_acknowledged": "not every reader acknowledged" not in text,
+            "reported_falling_behind": "falling behind:" in text}
+
+
+def bare_to_probe(bag: Path, domain: int, tmp: Path, clock: bool) -> dict:
+    """``bench/bare_publish.py``: the bag's bytes back to back, no schedule (the floor)."""
+    cmd = [sys.executable, str(ROOT / "bench" / "bare_publish.py"), str(bag)]
+    got, text = _to_probe(cmd + (["--clock"] if clock else []), domain, tmp,
+                          f"bare_{domain}_{int(clock)}")
+    line = next(x for x in reversed(text.splitlines()) if x.startswith("{"))
+    return {**json.loads(line), "received": got}
 
 
 def recorder_throughput(n: int, domain: int, tmp: Path) -> dict:
@@ -214,6 +240,12 @@ def main() -> None:
                    "with_clock": replay_to_probe(bag, 1e9, 86, tmp, "--clock")}
         for r in fastest.values():
             r.pop("rate")
+        # the issue-13 target, in this run: the bare loop's rate, then the replay paced at
+        # 0.9 of it (with /clock, as a user replays for nodes on sim time)
+        bare = {"without_clock": bare_to_probe(bag, 88, tmp, False),
+                "with_clock": bare_to_probe(bag, 88, tmp, True)}
+        floor = bare["with_clock"]["messages_per_s"]
+        paced = replay_to_probe(bag, 0.9 * floor / 1000.0, 88, tmp, "--clock")
         recorder = recorder_throughput(n_rec, 87, tmp)
     sustained = [r["messages_per_s"] for r in timing if r["keeps_up"]]
     report = {
@@ -225,6 +257,19 @@ def main() -> None:
         "keeps_up_criterion": f"median lateness over the last 10 % <= {KEEPS_UP_MS} ms",
         "max_sustained_messages_per_s": max(sustained) if sustained else None,
         "as_fast_as_possible": fastest,
+        "bare_publish_loop": bare,
+        "as_fast_as_possible_over_bare": {
+            k: round(fastest[k]["achieved_messages_per_s"] / bare[k]["messages_per_s"], 3)
+            for k in bare},
+        "target_paced_at_0_9_of_bare": {
+            "bare_with_clock_messages_per_s": floor,
+            "paced_messages_per_s": round(0.9 * floor, 1),
+            "achieved_messages_per_s": paced["achieved_messages_per_s"],
+            "lateness_ms": paced["lateness_ms"], "end_median_ms": paced["end_median_ms"],
+            "received": paced["received"],
+            "reported_falling_behind": paced["reported_falling_behind"],
+            "met": paced["lateness_ms"]["median"] <= KEEPS_UP_MS
+            and paced["end_median_ms"] <= KEEPS_UP_MS},
         "recorder": recorder,
     }
     print(json.dumps(report, indent=2))

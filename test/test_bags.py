@@ -293,6 +293,11 @@ def test_replay_is_byte_exact_and_keeps_its_schedule(golden, tmp_path: Path) -> 
     done = _DONE.search(proc.text())
     assert done is not None, proc.text()
     assert (int(done[1]), int(done[2])) == (1, len(order))
+    # the falling-behind summary agrees with the schedule (10 ms: the default)
+    if late.max() < 0.010:
+        assert "; never 10 ms behind" in proc.text(), proc.text()
+    else:
+        assert "fell 10 ms or more behind" in proc.text(), proc.text()
     assert float(done[3]) == pytest.approx(np.median(late) * 1e3, abs=2e-3)  # 3 decimals, ms
     assert float(done[5]) == pytest.approx(late.max() * 1e3, abs=2e-3)
 
@@ -300,6 +305,42 @@ def test_replay_is_byte_exact_and_keeps_its_schedule(golden, tmp_path: Path) -> 
     clock_ns = [c.clock.sec * 10**9 + c.clock.nanosec for c in clocks]
     assert set(clock_ns) <= set(log_ns.tolist())
     assert np.all(np.diff(clock_ns) > 0)
+
+
+def test_a_replay_that_cannot_keep_its_rate_says_so(golden, tmp_path: Path) -> None:
+    """At rate 1e9 every message is due at once: the replay falls behind and must say so
+    while it runs and in its closing line, with the worst lateness of its schedule."""
+    from geometry_msgs.msg import Wrench
+    from rclpy.qos import QoSProfile
+
+    tmp, _, _ = golden
+    bag = tmp_path / "bag_200hz"
+    want = _thin_bag(tmp / "rbf_ftfosmc", bag, ("/cmd_wrench",), 5)["/cmd_wrench"]
+    schedule_csv = tmp_path / "schedule.csv"
+    env = ros_env(90, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        got: list[bytes] = []
+        p.node.create_subscription(Wrench, "/cmd_wrench", lambda d: got.append(bytes(d)),
+                                   QoSProfile(depth=5000), raw=True)
+        proc = start("replay", [sys.executable, "-m", "usv_control.apps.cli", "bag", "replay",
+                                str(bag), "--rate", "1e9", "--behind-ms", "0.5",
+                                "--wait-subscribers", "1", "--schedule-csv", str(schedule_csv)])
+        p.spin_until(lambda: proc.proc.poll() is not None, 120, "the replay to end", [proc])
+    assert proc.proc.returncode == 0, proc.text()
+    with schedule_csv.open() as f:
+        late_ms = [1e3 * (float(r["sent_s"]) - float(r["target_s"])) for r in csv.DictReader(f)]
+    assert len(late_ms) == len(want)
+    assert max(late_ms) > 0.5  # the premise: ~0.1 s of publishing, all due at t = 0
+    text = proc.text()
+    reports = re.findall(r"falling behind: ([0-9.]+) ms late at bag time ([0-9.]+) s", text)
+    assert reports, text
+    first_late = next(x for x in late_ms if x >= 0.5)
+    assert float(reports[0][0]) == pytest.approx(first_late, abs=0.06)
+    summary = re.search(r"fell 0.5 ms or more behind \((\d+) reports?, worst ([0-9.]+) ms\)",
+                        text)
+    assert summary is not None, text
+    assert int(summary[1]) == len(reports)  # at most once a second, each one counted
+    assert float(summary[2]) == pytest.approx(max(late_ms), abs=0.06)
 
 
 def test_replay_loops_until_sigint(golden, tmp_path: Path) -> None:

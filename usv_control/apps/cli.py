@@ -134,7 +134,8 @@ def _bag_replay(args: argparse.Namespace) -> int:
 
     opts = ReplayOptions(rate=args.rate, topics=tuple(args.topics or ()), clock=args.clock,
                          loop=args.loop, wait_subscribers=args.wait_subscribers,
-                         schedule_csv=Path(args.schedule_csv) if args.schedule_csv else None)
+                         schedule_csv=Path(args.schedule_csv) if args.schedule_csv else None,
+                         behind_ms=args.behind_ms)
     return replay(args.bag, opts)
 
 
@@ -253,6 +254,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="wait until every topic has this many subscribers")
     rp.add_argument("--schedule-csv", default=None, metavar="FILE",
                     help="write each publication's target and actual time (CSV) to FILE")
+    rp.add_argument("--behind-ms", type=float, default=10.0, metavar="MS",
+                    help="say so while running when a message is this late (default 10 ms)")
     rp.set_defaults(func=_bag_replay)
     return parser
 

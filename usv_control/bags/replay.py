@@ -8,8 +8,13 @@ SIGINT/SIGTERM stop it cleanly. No parameters file: options come from the comman
 
 Schedule: message ``i`` of a pass is due at ``(t_i - t_0) / rate`` seconds after the pass
 started (absolute, so a late message never delays the ones after it). The replay sleeps
-until that target and is never early; how late each publication was is summed up in the
+until just before that target and spins on the clock for the last :data:`SPIN_S` (an OS sleep
+overshoots by about 0.1 ms, more than the gap between messages of a fast bag), so it is never
+early; how late each publication was is summed up in the
 closing line (median, p99, max) and, with ``schedule_csv``, written message by message.
+When it falls more than ``behind_ms`` behind, it says so while it runs (at most once a
+second: how far behind, at which bag time) and counts those spells in the closing line,
+rather than drifting silently.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from usv_control.bags.scan import scan_mcap
 from usv_msgs_py.qos import CLOCK_QOS
 from usv_msgs_py.registry import message_class
 
-__all__ = ["LatenessStats", "ReplayOptions", "clock_cdr", "replay"]
+__all__ = ["LatenessStats", "ReplayOptions", "clock_cdr", "offered_profiles", "replay"]
 
 
 @dataclass(frozen=True)
@@ -58,6 +63,8 @@ class ReplayOptions:
             (in the bag's log-time order), ``topic``, ``log_time_ns``, ``target_s`` and
             ``sent_s`` (seconds after the start of the pass on the monotonic clock; ``sent_s``
             is taken just before the message, or its ``/clock``, is published). None: no file.
+        behind_ms: Report while running when a publication is this late [ms] or more (at
+            most once a second), > 0.
     """
 
     rate: float = 1.0
@@ -68,7 +75,11 @@ class ReplayOptions:
     wait_timeout_s: float = 30.0
     ack_timeout_s: float = 10.0
     schedule_csv: Path | None = None
+    behind_ms: float = 10.0
 
+
+#: The last part of a wait spent spinning on the clock instead of sleeping [s].
+SPIN_S = 2e-4
 
 _CDR_LE = b"\x00\x01\x00\x00"  # CDR encapsulation header, little endian
 
@@ -132,7 +143,7 @@ class LatenessStats:
                 f"max {self.max * 1e3:.3f}")
 
 
-def _offered(folder: Path) -> dict[str, QoSProfile]:
+def offered_profiles(folder: Path) -> dict[str, QoSProfile]:
     """Per-topic publisher QoS from ``metadata.yaml`` (empty if there is none)."""
     out = {}
     for topic, meta in (metadata_topics(folder) or {}).items():
@@ -151,23 +162,60 @@ def _offered(folder: Path) -> dict[str, QoSProfile]:
     return out
 
 
+class _Behind:
+    """Reports of a replay that cannot keep its schedule: at most one a second, counted."""
+
+    def __init__(self, limit_s: float, bag_times_s: list[float], log) -> None:
+        self.limit_s = limit_s
+        self._bag_times = bag_times_s
+        self._log = log
+        self._next_report = -1.0
+        self.reports = 0
+        self.worst_s = 0.0
+
+    def late(self, i: int, lateness_s: float, now: float) -> None:
+        """Publication ``i`` is ``lateness_s`` late (above the limit) at ``now`` [s]."""
+        self.worst_s = max(self.worst_s, lateness_s)
+        if now >= self._next_report:
+            self._next_report = now + 1.0
+            self.reports += 1
+            self._log(f"usv bag replay: falling behind: {1e3 * lateness_s:.1f} ms late at bag "
+                      f"time {self._bag_times[i]:.3f} s (the machine does not keep this rate)")
+
+    def summary(self) -> str:
+        if not self.reports:
+            return f"never {1e3 * self.limit_s:g} ms behind"
+        return (f"fell {1e3 * self.limit_s:g} ms or more behind ({self.reports} report"
+                f"{'s' if self.reports != 1 else ''}, worst {1e3 * self.worst_s:.1f} ms)")
+
+
 def _one_pass(plan: list, clocks: list[bytes] | None, clock_pub, sent: list[float],
-              stop: dict) -> int:
+              stop: dict, behind: _Behind) -> int:
     """Publish one pass on schedule, each message at its target, never before.
 
     Fills ``sent`` [s after the pass start]; returns the number of messages published (fewer
-    than all if a stop was requested).
+    than all if a stop was requested). Publications ``behind.limit_s`` or more late go to
+    ``behind``.
     """
     clock = time.perf_counter
     sleep = time.sleep
+    limit = behind.limit_s
     start = clock()
     for i, (target, publish, data) in enumerate(plan):
         if stop["requested"]:
             return i
         now = clock() - start
         if target > now:
-            sleep(target - now)
+            # the OS sleep overshoots by ~0.1 ms: sleep to SPIN_S before the target, then
+            # spin on the clock (at high rates the gaps are shorter than a sleep's overshoot)
+            if target - now > SPIN_S:
+                sleep(target - now - SPIN_S)
+            end = start + target
+            while clock() < end:
+                pass
             now = clock() - start
+        elif now - target >= limit:
+            behind.late(i, now - target, now)
         sent[i] = now
         if clocks is not None:
             clock_pub.publish(clocks[i])
@@ -202,6 +250,8 @@ def replay(bag: str | Path, options: ReplayOptions = ReplayOptions(),
     """Replay a bag; returns the exit code (0 at the end or on SIGINT/SIGTERM)."""
     if options.rate <= 0:
         raise ValueError(f"rate must be > 0, got {options.rate}")
+    if not options.behind_ms > 0:
+        raise ValueError(f"behind_ms must be > 0, got {options.behind_ms}")
     folder, mcap = open_bag_file(bag)
     wanted = set(options.topics)
     messages = [m for m in scan_mcap(mcap) if not wanted or m.topic in wanted]
@@ -218,7 +268,7 @@ def replay(bag: str | Path, options: ReplayOptions = ReplayOptions(),
     rclpy.init(args=list(args or []), signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node("usv_replay")
     try:
-        qos = _offered(folder)
+        qos = offered_profiles(folder)
         types = {m.topic: m.msgtype for m in messages}
         pubs = {t: node.create_publisher(message_class(ty), t,
                                          qos.get(t, QoSProfile(depth=1000)))
@@ -248,11 +298,14 @@ def replay(bag: str | Path, options: ReplayOptions = ReplayOptions(),
         clocks = [clock_cdr(m.t_ns) for m in messages] if clock_pub is not None else None
         sent = [0.0] * n
         stats = LatenessStats()
+        behind = _Behind(options.behind_ms * 1e-3, ((np.array([m.t_ns for m in messages],
+                                                              dtype=np.int64) - t0) * 1e-9
+                                                    ).tolist(), log)
         schedule = _ScheduleFile(options.schedule_csv, messages, targets)
         passes = published = 0
         try:
             while not stop["requested"]:
-                done = _one_pass(plan, clocks, clock_pub, sent, stop)
+                done = _one_pass(plan, clocks, clock_pub, sent, stop, behind)
                 if not done:  # stopped before the first message of a pass
                     break
                 passes += 1
@@ -273,7 +326,8 @@ def replay(bag: str | Path, options: ReplayOptions = ReplayOptions(),
             log(f"usv bag replay: not every reader acknowledged {', '.join(sorted(unacked))} "
                 f"within {options.ack_timeout_s:g} s; the last messages may be lost")
         log(f"usv bag replay: done ({passes} pass{'es' if passes != 1 else ''}, {published} "
-            f"messages); lateness behind schedule [ms]: {stats.summary_ms()}")
+            f"messages); lateness behind schedule [ms]: {stats.summary_ms()}; "
+            f"{behind.summary()}")
         return 0
     finally:
         node.destroy_node()
