@@ -25,7 +25,6 @@ from usv_control.analysis.runlog import RunLog
 from usv_control.control.allocation import AllocatorConfig, ThrustAllocator
 from usv_control.control.controllers import ControllerConfig, make_controller
 from usv_control.control.trajectories import Reference
-from usv_msgs_py.wire import state_through_odometry
 from usv_sim.actuated import ActuatedSimulation
 from usv_sim.actuators import CyberShip2ActuatorParams, CyberShip2Actuators
 from usv_sim.cybership2 import CyberShip2
@@ -72,6 +71,10 @@ class ActuatorTrace:
         return ActuatorTrace(*(getattr(self, f)[:n] for f in self.__dataclass_fields__))
 
 
+#: What a controller is given of the true state: ``(eta, nu, t) -> (eta, nu, t)``.
+SeenState = Callable[[np.ndarray, np.ndarray, float], tuple[np.ndarray, np.ndarray, float]]
+
+
 def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: float,
                       disturbance_scale: float, eta0: Sequence[float], nu0: Sequence[float],
                       reference: Reference, duration_s: float, control_period_s: float,
@@ -79,7 +82,7 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
                       allocator: AllocatorConfig | None = None, name: str = "",
                       progress: Callable[[str], None] | None = None,
                       allocator_actuators: CyberShip2ActuatorParams | None = None,
-                      wire: bool = False) -> tuple[RunLog, ActuatorTrace, dict]:
+                      seen: SeenState | None = None) -> tuple[RunLog, ActuatorTrace, dict]:
     """Run one closed loop through the allocator and the actuator model.
 
     Args:
@@ -99,12 +102,12 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
         progress: Called with a one-line status every 10 % (None: silent).
         allocator_actuators: The actuator set the allocator believes in (default:
             ``actuators``, the simulated one).
-        wire: Give the controller (and the log) the state and time as the nodes' messages
-            carry them (:func:`usv_msgs_py.wire.state_through_odometry`: the heading through
-            a quaternion, the stamp to the nanosecond) and sample the reference at that
-            time, one step at a time, as the controller node does; with a reference read
-            from a Path (:func:`usv_msgs_py.wire.reference_through_path`) this is the DDS
-            loop bit for bit. False: the exact simulated state at ``k * control_period_s``.
+        seen: What the controller is given of the true ``(eta, nu, t)``: it gets (and the
+            log records) ``seen(eta, nu, t)`` and the reference is sampled at that time, one
+            step at a time, as the controller node does. The apps pass
+            :func:`usv_msgs_py.wire.state_through_odometry` (the odometry message's
+            arithmetic; with a reference read from a Path this is the DDS loop bit for
+            bit). None: the exact simulated state at ``k * control_period_s``.
 
     Returns:
         ``(log, trace, info)``: the :class:`RunLog` (``tau`` is the controller's command),
@@ -117,7 +120,7 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
     alloc = ThrustAllocator(CyberShip2Actuators(allocator_actuators or actuators), allocator)
     steps = int(round(duration_s / control_period_s))
     times = np.arange(steps + 1) * control_period_s
-    refs = None if wire else reference.sample_many(times)
+    refs = None if seen is not None else reference.sample_many(times)
     recorder = LogRecorder(steps + 1)
     trace = ActuatorTrace(times.copy(), *(np.full((steps + 1, m), np.nan)
                                           for m in (3, 5, 3)),
@@ -129,8 +132,8 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
     meter = StepProgress(progress, steps, name)
     n = 0
     for k in range(steps + 1):
-        if wire:
-            eta, nu, t = state_through_odometry(vessel.eta, vessel.nu, vessel.t)
+        if seen is not None:
+            eta, nu, t = seen(vessel.eta, vessel.nu, vessel.t)
             ref = reference.sample(t)
             x_r, x_r_dot, x_r_ddot = ref.x_r, ref.x_r_dot, ref.x_r_ddot
         else:
@@ -143,7 +146,7 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
             break
         recorder(BatchStep(k, t, eta, nu, x_r, x_r_dot, x_r_ddot, tau, law.state,
                            vessel.current_disturbance(), active, hull.plant,
-                           (vessel.eta, vessel.nu) if wire else None))
+                           (vessel.eta, vessel.nu) if seen is not None else None))
         result = alloc.allocate(tau, float(nu[0]), dt=control_period_s)
         law.feed_achieved(result.achieved)
         trace.t[k] = t

@@ -25,7 +25,7 @@ from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.bounds import total_time_bound
 from usv_control.control.controllers import ControllerConfig
 from usv_control.control.trajectories import Reference, SampledReference, sample_poses
-from usv_msgs_py.wire import reference_through_path
+from usv_msgs_py.wire import reference_through_path, state_through_odometry
 from usv_sim.actuators import CyberShip2ActuatorParams
 from usv_sim.parameters import parameter_set
 
@@ -144,7 +144,7 @@ def simulate_run(run: RunSpec, reference: Reference, duration_s: float,
             run.controller, sim.parameter_set, sim.step_s, sim.disturbance_scale,
             sim.initial_pose_ned, sim.initial_velocity, reference, duration_s,
             control_period_s, run.actuators, run.allocator, run.name, progress,
-            run.allocator_actuators, wire)
+            run.allocator_actuators, state_through_odometry if wire else None)
         wall = info["wall_time_s"]
         log.meta.update({"description": run.description, "control_period_s": control_period_s,
                          "simulator_step_s": sim.step_s, "plant_parameter_set": sim.parameter_set,
