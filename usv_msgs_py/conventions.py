@@ -49,6 +49,7 @@ __all__ = [
     "stamp_nanoseconds",
     "vec3_in",
     "yaw_of",
+    "yaw_of_xyzw",
 ]
 
 
@@ -146,7 +147,15 @@ def yaw_of(q: Any, what: str) -> float:
     Raises:
         InvalidMessage: on a non-finite, zero-norm or x-axis-vertical quaternion.
     """
-    comps = (q.x, q.y, q.z, q.w)
+    return yaw_of_xyzw((q.x, q.y, q.z, q.w), what)
+
+
+def yaw_of_xyzw(comps: Sequence[float], what: str) -> float:
+    """ENU yaw [rad] of quaternion components ``(x, y, z, w)`` (:func:`yaw_of`'s rule).
+
+    Raises:
+        InvalidMessage: on a non-finite, zero-norm or x-axis-vertical quaternion.
+    """
     check_finite(comps, what)
     try:
         return quaternion_to_yaw(*comps)

@@ -18,8 +18,6 @@ from nav_msgs.msg import Odometry
 from usv_msgs_py.conventions import (
     BODY_FRAME,
     WORLD_FRAME,
-    check_finite,
-    check_frame,
     vec3_in,
 )
 from usv_msgs_py.covariance import (
@@ -29,9 +27,9 @@ from usv_msgs_py.covariance import (
     twist_covariance_from_ros,
     twist_covariance_to_ros,
 )
-from usv_msgs_py.frames import flu_to_frd, frd_to_flu
-from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
-from usv_msgs_py.wire import read_pose, write_pose
+from usv_msgs_py.frames import frd_to_flu
+from usv_msgs_py.stamps import seconds_to_time
+from usv_msgs_py.wire import state_from_fields, write_pose
 
 __all__ = [
     "covariances_from_odometry",
@@ -114,14 +112,12 @@ def state_from_odometry(
         InvalidMessage: on a wrong or empty frame id, a NaN/inf anywhere in the pose or
             twist, a zero-norm (or x-axis-vertical) quaternion, or an invalid stamp.
     """
-    check_frame(msg.header.frame_id, frame_id, "header.frame_id")
-    check_frame(msg.child_frame_id, child_frame_id, "child_frame_id")
-    stamp_s = time_to_seconds(msg.header.stamp)
-    eta = read_pose(msg.pose.pose)
+    stamp, p, q = msg.header.stamp, msg.pose.pose.position, msg.pose.pose.orientation
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
-    check_finite((lin.x, lin.y, lin.z, ang.x, ang.y, ang.z), "twist")
-    nu = flu_to_frd([lin.x, lin.y, ang.z])
-    return eta, nu, stamp_s
+    return state_from_fields(msg.header.frame_id, msg.child_frame_id, stamp.sec,
+                             stamp.nanosec, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
+                             (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z), frame_id,
+                             child_frame_id)
 
 
 def covariances_from_odometry(msg: Odometry) -> tuple[np.ndarray, np.ndarray]:

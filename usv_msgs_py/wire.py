@@ -20,6 +20,7 @@ amplifies 1e-16 into visible differences over a lap; with these it does not have
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from types import SimpleNamespace
 from typing import Any
 
@@ -29,9 +30,11 @@ from usv_msgs_py.conventions import (
     NS_PER_S,
     WORLD_FRAME,
     check_finite,
+    check_frame,
     seconds_to_nanoseconds,
+    stamp_nanoseconds,
     vec3_in,
-    yaw_of,
+    yaw_of_xyzw,
 )
 from usv_msgs_py.frames import (
     enu_pose_to_ned,
@@ -44,11 +47,13 @@ from usv_msgs_py.path_arrays import reference_from_arrays
 
 __all__ = [
     "path_fields_from_reference",
+    "pose_from_fields",
     "pose_from_wire",
     "pose_to_wire",
     "read_pose",
     "reference_through_path",
     "seconds_through_stamp",
+    "state_from_fields",
     "state_through_odometry",
     "write_pose",
 ]
@@ -92,9 +97,56 @@ def read_pose(pose: Any) -> np.ndarray:
         InvalidMessage: on a non-finite position, a non-finite, zero-norm or
             x-axis-vertical quaternion.
     """
-    p = pose.position
-    check_finite((p.x, p.y, p.z), "pose position")
-    return pose_from_wire(p.x, p.y, yaw_of(pose.orientation, "pose orientation"))
+    p, q = pose.position, pose.orientation
+    return pose_from_fields((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+
+
+def pose_from_fields(position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
+    """NED pose of a Pose's fields: ENU ``position (x, y, z)`` [m], ``orientation (x, y, z, w)``.
+
+    Raises:
+        InvalidMessage: as :func:`read_pose`.
+    """
+    check_finite(position, "pose position")
+    return pose_from_wire(position[0], position[1],
+                          yaw_of_xyzw(orientation, "pose orientation"))
+
+
+def state_from_fields(frame: str, child_frame: str, sec: int, nanosec: int,
+                      position: Sequence[float], orientation: Sequence[float],
+                      linear: Sequence[float], angular: Sequence[float],
+                      frame_id: str | None, child_frame_id: str | None
+                      ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The rules of :func:`usv_msgs_py.odometry.state_from_odometry` on an Odometry's fields.
+
+    Shared by the message reader and the raw-CDR reader
+    (:func:`usv_msgs_py.cdr_control.state_from_odometry_cdr`), which therefore return the
+    same floats and refuse with the same reasons, in the same order.
+
+    Args:
+        frame: ``header.frame_id``.
+        child_frame: ``child_frame_id``.
+        sec: stamp seconds.
+        nanosec: stamp nanoseconds.
+        position: ENU pose position [m].
+        orientation: its quaternion ``(x, y, z, w)``.
+        linear: FLU twist linear [m/s].
+        angular: FLU twist angular [rad/s].
+        frame_id: expected frame id (``None``: not checked).
+        child_frame_id: expected child frame id (``None``: not checked).
+
+    Returns:
+        ``(eta, nu, stamp_s)`` as :func:`~usv_msgs_py.odometry.state_from_odometry`.
+
+    Raises:
+        InvalidMessage: as :func:`~usv_msgs_py.odometry.state_from_odometry`.
+    """
+    check_frame(frame, frame_id, "header.frame_id")
+    check_frame(child_frame, child_frame_id, "child_frame_id")
+    stamp_s = stamp_nanoseconds(sec, nanosec) / NS_PER_S
+    eta = pose_from_fields(position, orientation)
+    check_finite((*linear, *angular), "twist")
+    return eta, flu_to_frd([linear[0], linear[1], angular[2]]), stamp_s
 
 
 def seconds_through_stamp(t: float) -> float:

@@ -49,7 +49,6 @@ from geometry_msgs.msg import Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 
-from usv_control.bags.typestore import jazzy_typestore
 from usv_control.config.nodes import ControllerNodeConfig, Trigger, controller_node_param_specs
 from usv_control.control.controllers import controller_config, make_controller
 from usv_control.control.trajectories import SampledReference
@@ -63,8 +62,8 @@ from usv_control.nodes.common import (
 from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError, build, specs_of
 from usv_msgs_py.cdr import reference_from_path_cdr
+from usv_msgs_py.cdr_control import state_from_odometry_cdr, wrench_cdr
 from usv_msgs_py.conventions import InvalidMessage
-from usv_msgs_py.odometry import state_from_odometry
 from usv_msgs_py.qos import (
     ANALYSIS_QOS,
     COMMAND_PUBLISHER_QOS,
@@ -74,7 +73,7 @@ from usv_msgs_py.qos import (
     PATH_QOS,
 )
 from usv_msgs_py.vector3 import vector3_stamped_from_array
-from usv_msgs_py.wrench import tau_from_wrench, wrench_from_tau, wrench_stamped_from_tau
+from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
 
 __all__ = ["ControllerNode", "main"]
 
@@ -164,9 +163,6 @@ class ControllerNode(ManagedNode):
         self._diag_timer = None
         period = self._params.values["diagnostics_period_s"]
         self._set_diagnostics_period(period)
-        # raw CDR, decoded by rosbags' deserializer: about 3x faster than rclpy's conversion
-        # of the Odometry covariances into Python objects, on every control step
-        self._decode = jazzy_typestore().deserialize_cdr
         self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
                          "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
                          "ended_path": 0, "overruns": 0, "resets": 0,
@@ -289,7 +285,7 @@ class ControllerNode(ManagedNode):
         if self._control_timer is not None:
             self.destroy_timer(self._control_timer)
             self._control_timer = None
-        self._cmd_pub.publish(wrench_from_tau(_ZERO))  # the last command: zero thrust
+        self._cmd_pub.publish(wrench_cdr(_ZERO))  # the last command: zero thrust
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
         self.get_logger().info("stopped commanding: zero thrust sent")
 
@@ -320,21 +316,15 @@ class ControllerNode(ManagedNode):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_odometry_cdr(self, data: bytes) -> None:
-        try:
-            msg = self._decode(data, "nav_msgs/msg/Odometry")
-        except Exception as exc:  # a malformed sample must not stop the node
-            self.counters["invalid_odometry"] += 1
-            self.get_logger().warn(f"ignoring odometry: undecodable CDR ({exc})",
-                                   throttle_duration_sec=2.0)
-            return
-        self._on_odometry(msg)
+        """Raw odometry, read straight from its CDR: no message objects on the control path.
 
-    def _on_odometry(self, msg: Odometry) -> None:
+        The rules and floats of :func:`usv_msgs_py.odometry.state_from_odometry`.
+        """
         odometry_trigger = self._active and self.config.trigger is Trigger.ODOMETRY
         try:
-            eta, nu, stamp = state_from_odometry(msg, self.config.world_frame,
-                                                 self.config.body_frame)
-        except InvalidMessage as exc:
+            eta, nu, stamp = state_from_odometry_cdr(data, self.config.world_frame,
+                                                     self.config.body_frame)
+        except InvalidMessage as exc:  # malformed bytes included: the node goes on
             self.counters["invalid_odometry"] += 1
             self.get_logger().warn(f"ignoring odometry: {exc}", throttle_duration_sec=2.0)
             if odometry_trigger:
@@ -478,7 +468,7 @@ class ControllerNode(ManagedNode):
         """Send ``tau`` on cmd_wrench; in lockstep with feedback its answer is then owed."""
         if self._sync_achieved:
             self._owed += 1
-        self._cmd_pub.publish(wrench_from_tau(tau))
+        self._cmd_pub.publish(wrench_cdr(tau))  # the bytes: no message object to convert
 
     def _control(self, stamp_hint: float | None = None) -> None:
         t = stamp_hint if stamp_hint is not None else self._now()
