@@ -31,7 +31,8 @@ import numpy as np
 from usv_msgs_py.conventions import WORLD_FRAME, InvalidMessage
 from usv_msgs_py.path_arrays import reference_from_arrays
 
-__all__ = ["MalformedCdr", "PathFields", "path_fields_from_cdr", "reference_from_path_cdr"]
+__all__ = ["MalformedCdr", "PathFields", "open_cdr", "path_fields_from_cdr",
+           "reference_from_path_cdr"]
 
 _ENCAPSULATIONS = {b"\x00\x01": "<", b"\x00\x00": ">"}
 _POSE_BYTES = 56  # 7 float64: position xyz, orientation xyzw
@@ -62,10 +63,27 @@ def _align(pos: int, size: int) -> int:
     return (pos + size - 1) & -size
 
 
+def open_cdr(data: bytes | bytearray | memoryview) -> _Reader:
+    """A reader past the encapsulation header of an XCDR1 sample (either byte order).
+
+    Raises:
+        MalformedCdr: on fewer than 4 bytes or another encapsulation.
+    """
+    view = memoryview(data).cast("B")
+    if len(view) < 4:
+        raise MalformedCdr(f"malformed CDR: {len(view)} bytes, no encapsulation header")
+    order = _ENCAPSULATIONS.get(bytes(view[:2]))
+    if order is None:
+        raise MalformedCdr(f"unsupported CDR encapsulation 0x{bytes(view[:2]).hex()} "
+                           "(XCDR1 expected: 0x0001 little or 0x0000 big endian)")
+    return _Reader(view, order)
+
+
 class _Reader:
     """Sequential reader of the CDR body (offsets from the body start, bounds checked)."""
 
     def __init__(self, data: memoryview, order: str) -> None:
+        self.order = order
         self.data = data
         self.end = len(data)
         self.pos = 4
@@ -129,14 +147,8 @@ def path_fields_from_cdr(data: bytes | bytearray | memoryview) -> PathFields:
         MalformedCdr: on another encapsulation, truncated or inconsistent data, more than
             3 bytes after the message, or a frame id that is no NUL-terminated UTF-8 text.
     """
-    view = memoryview(data).cast("B")
-    if len(view) < 4:
-        raise MalformedCdr(f"malformed CDR: {len(view)} bytes, no encapsulation header")
-    order = _ENCAPSULATIONS.get(bytes(view[:2]))
-    if order is None:
-        raise MalformedCdr(f"unsupported CDR encapsulation 0x{bytes(view[:2]).hex()} "
-                           "(XCDR1 expected: 0x0001 little or 0x0000 big endian)")
-    r = _Reader(view, order)
+    r = open_cdr(data)
+    order = r.order
     _, _, frame = r.header("path header")
     n = r.u32("path poses length")
     if n * _MIN_POSE_BYTES > r.end - r.pos:

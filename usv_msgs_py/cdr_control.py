@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_msgs_py.cdr import _ENCAPSULATIONS, _MAX_TRAILING, MalformedCdr, _Reader, _text
+from usv_msgs_py.cdr import _MAX_TRAILING, MalformedCdr, _text, open_cdr
 from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, seconds_to_nanoseconds, vec3_in
 from usv_msgs_py.frames import frd_to_flu
 from usv_msgs_py.wire import pose_to_wire, state_from_fields
@@ -65,11 +65,12 @@ def odometry_cdr(eta: Any, nu: Any, stamp_s: float, frame_id: str = WORLD_FRAME,
     padding (zeros here).
 
     Args:
-        eta: world NED pose ``[x m, y m, psi rad]``.
-        nu: body FRD velocity ``[u m/s, v m/s, r rad/s]``.
-        stamp_s: header stamp [s], non-negative.
-        frame_id: world frame id of the pose.
-        child_frame_id: body frame id of the twist.
+        eta: as :func:`~usv_msgs_py.odometry.odometry_from_state` (so ``nu``, ``stamp_s``,
+            ``frame_id`` and ``child_frame_id``).
+        nu: body FRD velocity [m/s, m/s, rad/s].
+        stamp_s: header stamp [s].
+        frame_id: world frame id.
+        child_frame_id: body frame id.
         pose_covariance_ros: the 36 row-major ROS covariance values of the pose (ENU) as
             :func:`usv_msgs_py.covariance.pose_covariance_to_ros` makes them, or None (zeros).
         twist_covariance_ros: the same for the twist (FLU), or None (zeros).
@@ -105,19 +106,12 @@ def state_from_odometry_cdr(data: bytes | bytearray | memoryview,
             :class:`usv_msgs_py.cdr.MalformedCdr` (an ``InvalidMessage``) when the bytes are
             no XCDR1 Odometry.
     """
-    view = memoryview(data).cast("B")
-    if len(view) < 4:
-        raise MalformedCdr(f"malformed CDR: {len(view)} bytes, no encapsulation header")
-    order = _ENCAPSULATIONS.get(bytes(view[:2]))
-    if order is None:
-        raise MalformedCdr(f"unsupported CDR encapsulation 0x{bytes(view[:2]).hex()} "
-                           "(XCDR1 expected: 0x0001 little or 0x0000 big endian)")
-    r = _Reader(view, order)
+    r = open_cdr(data)
     sec, nanosec, frame = r.header("odometry header")
     child = r.string_body(r.u32("child_frame_id length"), "child_frame_id")
     pose = r.pose("pose")
     r._need(_COVARIANCE_BYTES + 48 + _COVARIANCE_BYTES, "twist")
-    twist = struct.unpack_from(order + "6d", view, r.pos + _COVARIANCE_BYTES)
+    twist = struct.unpack_from(r.order + "6d", r.data, r.pos + _COVARIANCE_BYTES)
     r.pos += 2 * _COVARIANCE_BYTES + 48
     trailing = r.end - r.pos
     if trailing > _MAX_TRAILING:
