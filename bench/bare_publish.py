@@ -28,8 +28,9 @@ def main() -> int:
     from rosgraph_msgs.msg import Clock
 
     from usv_control.bags.info import open_bag_file
-    from usv_control.bags.replay import clock_cdr, offered_profiles
+    from usv_control.bags.replay import offered_profiles
     from usv_control.bags.scan import scan_mcap
+    from usv_msgs_py.cdr_control import clock_cdr
     from usv_msgs_py.qos import CLOCK_QOS
     from usv_msgs_py.registry import message_class
 

@@ -22,6 +22,7 @@ from rclpy.serialization import deserialize_message, serialize_message  # noqa: 
 
 from usv_msgs_py.cdr import MalformedCdr  # noqa: E402
 from usv_msgs_py.cdr_control import (  # noqa: E402
+    clock_cdr,
     odometry_cdr,
     state_from_odometry_cdr,
     wrench_cdr,
@@ -135,3 +136,12 @@ def test_wrench_bytes_are_rclpys() -> None:
     assert (back.force.x, back.force.y, back.torque.z) == (1.0, -2.0, -3.0)
     with pytest.raises(ValueError, match="finite"):
         wrench_cdr([1.0, math.nan, 0.0])
+
+
+def test_clock_bytes_are_rclpys() -> None:
+    from rosgraph_msgs.msg import Clock
+
+    for t_ns in (0, 1, 999_999_999, 1_000_000_000, 1_734_567_890_123_456_789):
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 1_000_000_000)
+        assert clock_cdr(t_ns) == serialize_message(msg)

@@ -1,4 +1,4 @@
-"""Raw CDR of the control loop's messages: ``nav_msgs/Odometry`` and ``geometry_msgs/Wrench``.
+"""Raw CDR of the control loop's messages: Odometry, Wrench and Clock, without message objects.
 
 The simulator publishes an Odometry and the controller answers with a Wrench at every step;
 building those as rclpy message objects and letting rclpy serialise them costs several times
@@ -32,10 +32,11 @@ from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, seconds_to_nanoseco
 from usv_msgs_py.frames import frd_to_flu
 from usv_msgs_py.wire import pose_to_wire, state_from_fields
 
-__all__ = ["odometry_cdr", "state_from_odometry_cdr", "wrench_cdr"]
+__all__ = ["clock_cdr", "odometry_cdr", "state_from_odometry_cdr", "wrench_cdr"]
 
 _HEADER_LE = b"\x00\x01\x00\x00"  # XCDR1 little endian, no options
 _WRENCH = struct.Struct("<6d")
+_CLOCK = struct.Struct("<iI")
 _ZEROS36 = (0.0,) * 36
 _COVARIANCE_BYTES = 36 * 8
 
@@ -119,6 +120,12 @@ def state_from_odometry_cdr(data: bytes | bytearray | memoryview,
     return state_from_fields(_text(frame, "odometry header"), _text(child, "child_frame_id"),
                              sec, nanosec, pose[:3], pose[3:], twist[:3], twist[3:],
                              frame_id, child_frame_id)
+
+
+def clock_cdr(t_ns: int) -> bytes:
+    """The serialised ``rosgraph_msgs/Clock`` of a time [ns] (int32 sec, uint32 nanosec)."""
+    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
+    return _HEADER_LE + _CLOCK.pack(sec, nanosec)
 
 
 def wrench_cdr(tau: Any) -> bytes:

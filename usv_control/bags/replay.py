@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import csv
 import signal
-import struct
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -39,10 +38,11 @@ from usv_control.bags.info import open_bag_file
 from usv_control.bags.layout import metadata_topics
 from usv_control.bags.qos import qos_from_yaml
 from usv_control.bags.scan import scan_mcap
+from usv_msgs_py.cdr_control import clock_cdr
 from usv_msgs_py.qos import CLOCK_QOS
 from usv_msgs_py.registry import message_class
 
-__all__ = ["LatenessStats", "ReplayOptions", "clock_cdr", "offered_profiles", "replay"]
+__all__ = ["LatenessStats", "ReplayOptions", "offered_profiles", "replay"]
 
 
 @dataclass(frozen=True)
@@ -80,15 +80,6 @@ class ReplayOptions:
 
 #: The last part of a wait spent spinning on the clock instead of sleeping [s].
 SPIN_S = 2e-4
-
-_CDR_LE = b"\x00\x01\x00\x00"  # CDR encapsulation header, little endian
-
-
-def clock_cdr(t_ns: int) -> bytes:
-    """Serialised ``rosgraph_msgs/msg/Clock`` (CDR, little endian) of a time [ns]."""
-    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
-    return _CDR_LE + struct.pack("<iI", sec, nanosec)
-
 
 class LatenessStats:
     """Lateness of publications against their targets [s], over any number of passes.
