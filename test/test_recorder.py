@@ -715,3 +715,56 @@ def test_sim_time_stamps_and_qos_adaptation(ros_env: dict, ros_node, tmp_path: P
     assert stamps == {100 * 10**9}  # ROS time of the recorder = the last /clock value
     out = (tmp_path / "recorder.out").read_text()
     assert "re-subscribing best_effort, volatile" in out
+
+
+@pytest.mark.parametrize("domain", [65])
+def test_progress_reports_the_fewest_messages_written(ros_env: dict, ros_node,
+                                                      tmp_path: Path) -> None:
+    """``~/progress`` is the count of the least-written progress topic: what a lockstep
+    simulator's backpressure (``max_recorder_lag``) may rely on. It never runs ahead of the
+    bag, and it reaches the final count."""
+    from geometry_msgs.msg import Wrench
+    from nav_msgs.msg import Odometry
+    from rclpy.executors import SingleThreadedExecutor
+    from std_msgs.msg import UInt64
+
+    from usv_control.nodes.recorder import PROGRESS_QOS
+
+    odom_pub = ros_node.create_publisher(Odometry, "/odom", _qos(depth=100))
+    wrench_pub = ros_node.create_publisher(Wrench, "/cmd_wrench", _qos(depth=100))
+    seen: list[int] = []
+    ros_node.create_subscription(UInt64, "/usv_recorder/progress",
+                                 lambda m: seen.append(int(m.data)), PROGRESS_QOS)
+    executor = SingleThreadedExecutor(context=ros_node.context)
+    executor.add_node(ros_node)
+
+    def spin_until(cond: Callable[[], bool], what: str, proc: subprocess.Popen) -> None:
+        deadline = time.monotonic() + 60
+        while not cond():
+            assert proc.poll() is None, f"recorder exited while waiting for {what}"
+            assert time.monotonic() < deadline, f"timed out waiting for {what}: {seen[-3:]}"
+            executor.spin_once(timeout_sec=0.05)
+
+    with recorder(ros_env, tmp_path, "topics:=['/odom', '/cmd_wrench']",
+                  "progress_topics:=['odom', 'cmd_wrench']", "progress_every:=7",
+                  "progress_period_s:=0.2") as (proc, bag):
+        for pub in (odom_pub, wrench_pub):
+            _wait(lambda pub=pub: pub.get_subscription_count() >= 1, 30,
+                  f"the recorder to match {pub.topic_name}", proc)
+        spin_until(lambda: bool(seen) and seen[-1] == 0, "the first report (0)", proc)
+        for i in range(60):
+            odom_pub.publish(_ros_odom(i))
+        for _ in range(25):
+            wrench_pub.publish(Wrench())
+        _acked(odom_pub)
+        _acked(wrench_pub)
+        spin_until(lambda: seen[-1] == 25, "the report of 25 (the wrench count)", proc)
+        # the odometry is 35 messages ahead: the report waits for the least-written topic
+        for _ in range(10):
+            wrench_pub.publish(Wrench())
+        spin_until(lambda: seen[-1] == 35, "the report of 35", proc)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=30) == 0
+    assert seen == sorted(seen) and max(seen) == 35  # never decreasing, never above the min
+    counts = {t: len(v) for t, v in read_bag(bag, raw=True).items()}
+    assert counts == {"/odom": 60, "/cmd_wrench": 35}

@@ -61,11 +61,15 @@ from usv_msgs_py.joint_state import actuators_from_joint_state
 from usv_msgs_py.stamps import time_to_nanoseconds
 from usv_msgs_py.wrench import tau_from_wrench_stamped
 
-__all__ = ["ACTUATOR_TOPICS", "Cancelled", "DemoSettings", "actuated", "actuator_trace_from_bag",
-           "lockstep_run", "run_demo"]
+__all__ = ["ACTUATOR_TOPICS", "PER_STEP_TOPICS", "Cancelled", "DemoSettings", "actuated",
+           "actuator_trace_from_bag", "lockstep_run", "run_demo"]
 
-#: What an actuated run records besides :data:`STACK_TOPICS` (relative names).
+#: What an actuated run records besides :data:`STACK_TOPICS` (relative names), one message
+#: per step each.
 ACTUATOR_TOPICS = ("actuator_commands", "actuator_states", "allocator/achieved_wrench")
+#: The topics of :data:`STACK_TOPICS` with one message per step: the recorder reports how many
+#: it wrote of each (``progress_topics``) and the simulator waits when it is too far behind.
+PER_STEP_TOPICS = ("odom", "cmd_wrench", "controller/command")
 
 Progress = Callable[[str], None]
 
@@ -88,6 +92,10 @@ class DemoSettings:
         timeout_factor: A run is aborted after ``duration * timeout_factor + 60`` s of wall time.
         parallel: Runs at a time (each on its own domain). A lockstep loop waits on DDS
             wake-ups more than it computes, so two runs share two cores well.
+        max_recorder_lag: The simulator holds a step while it would be more than this many
+            steps ahead of what the recorder has written on every per-step topic (the
+            recorder's ``~/progress``; 0: never wait). Below the subscription depth (1000),
+            so every bag holds every step whatever the recorder's CPU share.
     """
 
     domain: int = 60
@@ -96,6 +104,7 @@ class DemoSettings:
     watchdog_s: float = 5.0
     timeout_factor: float = 20.0
     parallel: int = 2
+    max_recorder_lag: int = 200
 
 
 class Cancelled(RuntimeError):
@@ -147,10 +156,6 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
     rate = scenario.controller_node.rate_hz
     horizon = max(scenario.trajectory_node.horizon_s, duration + 1.0)
     env = ros_environment(domain, localhost=True, log_dir=log_dir / "ros")
-    # The recorded runs keep the single-threaded executor unless told otherwise: with the
-    # events executor the lockstep pair outruns the recorder on two cores and a bag lost
-    # 944 of 63 001 steps (docs/performance.md); a complete bag matters more than speed here.
-    env.setdefault("USV_EXECUTOR", "single_threaded")
     echo = None
     if progress is not None:
         def echo(line: str) -> None:
@@ -166,8 +171,10 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
     params["usv_simulator"].update(
         stop_after_s=repr(float(duration)), watchdog_s=repr(settings.watchdog_s),
         ground_truth_decimation=str(settings.ground_truth_decimation),
+        max_recorder_lag=str(settings.max_recorder_lag),
         progress_period_s=repr(max(duration / 10.0, 0.1)))
     recorded = STACK_TOPICS
+    per_step = PER_STEP_TOPICS  # what the simulator's backpressure counts
     stop_first = ["usv_controller", "usv_trajectory"]
     if actuated(scenario):
         # the allocator's rate window and input timeout on the simulator's clock: one control
@@ -178,13 +185,17 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
         # the first state only once the allocator listens too (it needs the surge speed)
         params["usv_simulator"]["min_odom_subscribers"] = "3"
         recorded = STACK_TOPICS + ACTUATOR_TOPICS
+        per_step = PER_STEP_TOPICS + ACTUATOR_TOPICS
         stop_first.append("usv_allocator")
     nodes = [NodeSpec(node, scenario_file, p, namespace) for node, p in params.items()]
     start = time.perf_counter()
     with ProcessGroup(env, log_dir, echo) as group:
-        topics = "[" + ", ".join(f"'{t}'" for t in recorded) + "]"
+        def yaml_list(names: Sequence[str]) -> str:
+            return "[" + ", ".join(f"'{t}'" for t in names) + "]"
+
         group.start(NodeSpec("usv_recorder", overrides={
-            "output": str(bag), "topics": topics, **common}, namespace=namespace))
+            "output": str(bag), "topics": yaml_list(recorded),
+            "progress_topics": yaml_list(per_step), **common}, namespace=namespace))
         wait_for(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag", group,
                  cancel, Cancelled)
         simulator = [spec for spec in nodes if spec.node == "usv_simulator"]

@@ -250,8 +250,11 @@ def run_node(factory: Callable[[], Node], argv: Sequence[str] | None = None) -> 
     A managed node (:class:`ManagedNode`) is started with :meth:`ManagedNode.start` (its
     ``autostart``) and taken through its shutdown transition before it is destroyed.
 
+    A node ends its own run by setting an int ``exit_code`` attribute in a callback: the spin
+    loop stops after that callback and the process exits with that code.
+
     Returns 0 on a clean stop (SIGINT/SIGTERM), 2 on a configuration error, 1 when an
-    autostarted node failed to activate.
+    autostarted node failed to activate, else the node's ``exit_code``.
     """
     args = list(sys.argv if argv is None else argv)
     problem = _params_file_problem(args)
@@ -285,8 +288,13 @@ def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
             node.start()  # autostart: configure and activate, else stay unconfigured
         executor = make_executor()  # callbacks run one at a time
         executor.add_node(node)
-        while stop.signum is None:
+        # a node ends its own run by setting ``exit_code`` in a callback (the simulator at
+        # its stop time): raising SystemExit there instead would make the events executor
+        # log the exit as a FATAL callback exception
+        while stop.signum is None and getattr(node, "exit_code", None) is None:
             executor.spin_once(timeout_sec=0.1)  # the signal is seen within 0.1 s
+        if getattr(node, "exit_code", None) is not None:
+            code = node.exit_code
     except ParamError as exc:
         print(f"error: {exc}", file=sys.stderr)
         code = 2
@@ -295,7 +303,7 @@ def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
         code = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except SystemExit as exc:  # a node ends its own run (e.g. the simulator's stop time)
+    except SystemExit as exc:  # raised by a node's own code outside a callback
         code = exc.code if isinstance(exc.code, int) else 1
     finally:
         for s in _STOP_SIGNALS:  # a further signal during the clean-up ends the process

@@ -10,6 +10,10 @@ A small, self-contained stand-in for ``ros2 bag record`` (which the PyPI ROS whe
   clock's ``now()`` at reception (ROS time: wall clock, or ``/clock`` with ``use_sim_time``);
 * writes MCAP chunks of ``chunk_size_bytes`` and flushes at least every ``flush_period_s``, so
   a SIGKILL loses only the messages received since the last flush;
+* with ``progress_topics``, publishes on ``~/progress`` (``std_msgs/UInt64``) the fewest
+  messages written on any of those topics, at least every ``progress_period_s`` and every
+  ``progress_every`` messages of each: a lockstep simulator with ``max_recorder_lag`` waits
+  on it, so the recorder never falls a subscription depth behind (docs/performance.md);
 * on SIGINT/SIGTERM stops discovering, takes the messages already delivered to it (up to
   ``drain_timeout_s``), closes the bag (summary, ``metadata.yaml``) and prints a summary.
 
@@ -56,6 +60,7 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
+from std_msgs.msg import UInt64
 
 from usv_control.bags.qos import (
     SubscriptionQos,
@@ -67,10 +72,16 @@ from usv_control.bags.topics import select_topics
 from usv_control.bags.writer import DEFAULT_CHUNK_SIZE, MAX_CHUNK_SIZE, MIN_CHUNK_SIZE, BagWriter
 from usv_msgs_py.registry import message_class
 
-__all__ = ["Recorder", "main", "offered_qos", "subscription_profile"]
+__all__ = ["PROGRESS_QOS", "Recorder", "main", "offered_qos", "subscription_profile"]
 
 NODE_NAME = "usv_recorder"
 _EXECUTORS = ("events", "single_threaded")
+#: QoS of ``~/progress``: only the latest count matters, and it is published at least every
+#: ``progress_period_s``. Best effort: a lost sample is replaced by the next one, where a
+#: reliable reader would hold every later one until a heartbeat repairs the gap.
+PROGRESS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                          reliability=ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.VOLATILE)
 
 
 def _default_output() -> str:
@@ -172,6 +183,16 @@ class Recorder(Node):
         if self.executor_kind not in _EXECUTORS:
             raise ValueError(f"executor must be one of {_EXECUTORS}, got {self.executor_kind!r}")
         self.drain_timeout_s = float(gp("drain_timeout_s").value)
+        try:
+            progress = gp("progress_topics").value or []
+        except ParameterUninitializedException:
+            progress = []
+        #: messages written per progress topic (resolved names)
+        self.progress_counts = {self.resolve_topic_name(t): 0 for t in progress if t}
+        self._progress_every = int(gp("progress_every").value)
+        self._progress_pub = (self.create_publisher(UInt64, "~/progress", PROGRESS_QOS)
+                              if self.progress_counts else None)
+        self._progress_msg = UInt64()
 
         self.bag = BagWriter(
             self.output,
@@ -195,6 +216,9 @@ class Recorder(Node):
         self._flush_timer = self.create_timer(
             float(gp("flush_period_s").value), self.bag.flush, clock=steady
         )
+        if self._progress_pub is not None:
+            self.create_timer(float(gp("progress_period_s").value), self.report_progress,
+                              clock=steady)
 
     def _declare_parameters(self) -> None:
         def desc(text: str, *, frange: tuple[float, float] | None = None,
@@ -228,6 +252,14 @@ class Recorder(Node):
         self.declare_parameter("drain_timeout_s", 1.0, desc(
             "On SIGINT/SIGTERM, keep taking already-delivered messages for at most this "
             "long [s]", frange=(0.0, 30.0)))
+        self.declare_parameter("progress_topics", Parameter.Type.STRING_ARRAY, desc(
+            "Publish on ~/progress (std_msgs/UInt64) the fewest messages written on any of "
+            "these topics; empty: no ~/progress"))
+        self.declare_parameter("progress_every", 50, desc(
+            "Publish ~/progress after every this many messages of each progress topic",
+            irange=(1, 100000)))
+        self.declare_parameter("progress_period_s", 0.05, desc(
+            "And at least this often [s]", frange=(0.001, 10.0)))
         self.declare_parameter("executor", "events", desc(
             "Executor: 'events' (rclpy.experimental.EventsExecutor) or 'single_threaded'"))
 
@@ -311,15 +343,31 @@ class Recorder(Node):
         )
         rec.qos = choice
 
+    def report_progress(self) -> None:
+        """Publish the fewest messages written on any progress topic (``~/progress``)."""
+        if self._progress_pub is not None:
+            self._progress_msg.data = min(self.progress_counts.values())
+            self._progress_pub.publish(self._progress_msg)
+
     def _writer_for(self, topic: str) -> Callable[[bytes], None]:
         write = self.bag.write
         now = self._clock_now
+        if topic not in self.progress_counts:
+            def on_message(data: bytes) -> None:
+                write(topic, now().nanoseconds, data)
+                self.received += 1
 
-        def on_message(data: bytes) -> None:
+            return on_message
+        counts, every = self.progress_counts, self._progress_every
+
+        def on_progress_message(data: bytes) -> None:
             write(topic, now().nanoseconds, data)
             self.received += 1
+            counts[topic] += 1
+            if counts[topic] % every == 0:
+                self.report_progress()
 
-        return on_message
+        return on_progress_message
 
     # ---------------------------------------------------------------------------- close
 

@@ -15,6 +15,13 @@ Modes:
   fast as the loop allows. Until the first command arrives it re-publishes ``t_0``; with
   ``stop_after_s`` it exits once the command for the final state arrived.
 
+Recorder backpressure (``max_recorder_lag`` > 0, lockstep only): the simulator subscribes
+``usv_recorder/progress`` (``std_msgs/UInt64``: the fewest messages the recorder has written
+on any of its ``progress_topics``), starts only once that topic has a publisher, and holds a
+command that would put the next state more than ``max_recorder_lag`` steps ahead of the
+recorder until the recorder reports it has caught up: the bag then holds every step whatever
+the CPU share of the recorder (no message changes; the steps are only delayed).
+
 Watchdog: when no command arrived for ``watchdog_s`` of wall time the thrust is zeroed (and in
 lockstep time advances at wall-clock pace with zero thrust until commands resume).
 
@@ -46,10 +53,12 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from std_msgs.msg import UInt64
 
 from usv_control.config.nodes import (
     ACTUATOR_PREFIX,
@@ -67,12 +76,12 @@ from usv_control.config.nodes import (
 )
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
 from usv_control.params import ParamError
-from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.cdr_control import clock_cdr, odometry_cdr
+from usv_msgs_py.conventions import InvalidMessage, seconds_to_nanoseconds
 from usv_msgs_py.joint_state import actuators_from_joint_state, joint_state_from_actuators
 from usv_msgs_py.odometry import odometry_from_state
 from usv_msgs_py.pose_covariance import pose_with_covariance_from_pose
 from usv_msgs_py.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, ODOMETRY_PUBLISHER_QOS
-from usv_msgs_py.stamps import seconds_to_time
 from usv_msgs_py.vector3 import vector3_stamped_from_array
 from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
 from usv_sim.actuated import ActuatedSimulation
@@ -143,6 +152,23 @@ class SimulatorNode(Node):
         else:
             self._command_sub = self.create_subscription(Wrench, "cmd_wrench",
                                                          self._on_command, COMMAND_QOS)
+        self.max_recorder_lag = int(self.declare_parameter(
+            "max_recorder_lag", 0, ParameterDescriptor(
+                description="lockstep: hold a command while the next state would be more than "
+                "this many steps ahead of what the recorder reports on usv_recorder/progress "
+                "(0 = never wait for the recorder)", read_only=True,
+                integer_range=[IntegerRange(from_value=0, to_value=100000)])).value)
+        self._progress_sub = None
+        if self.lockstep and self.max_recorder_lag > 0:
+            from usv_control.nodes.recorder import PROGRESS_QOS
+
+            self._progress_sub = self.create_subscription(
+                UInt64, "usv_recorder/progress", self._on_recorder_progress, PROGRESS_QOS)
+        self._recorded = 0      # what the recorder last reported (messages per topic)
+        self._held = False      # lockstep: a command waits for the recorder
+        self._held_since = 0.0
+        self.holds = 0          # commands held for the recorder
+        self.held_s = 0.0       # wall time [s] spent holding them
         self._last_command_wall = None  # wall time [s] of the last valid command
         self._awaiting = False          # lockstep: a state is out, its command not yet in
         self._published_wall = 0.0
@@ -153,6 +179,7 @@ class SimulatorNode(Node):
         self.rejected = 0
         self.watchdog_trips = 0
         self.done = False
+        self.exit_code: int | None = None  # set when the run ends (run_node exits with it)
         self._start_time = 0.0  # stamp of simulated t = 0 (realtime: set on the first tick)
         self._final = False  # lockstep: the final state is out
         self._pace_origin: float | None = None  # realtime: wall time of simulated t = 0
@@ -190,15 +217,16 @@ class SimulatorNode(Node):
         """
         t = self.stamp()
         sim, cfg = self.sim, self.config
+        state = None  # the exact state's Odometry bytes, built once for odom and ground truth
         if self.sensor is None:
-            self._odom_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
-                                                       cfg.body_frame))
+            state = odometry_cdr(sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame)
+            self._odom_pub.publish(state)  # bytes: no message object to convert
         else:
             self._publish_measurements()
         if self._states_pub is not None:
             self._states_pub.publish(joint_state_from_actuators(sim.actuators, t))
         if self._clock_pub is not None and listened(self._clock_pub):
-            self._clock_pub.publish(ClockMsg(clock=seconds_to_time(t)))
+            self._clock_pub.publish(clock_cdr(seconds_to_nanoseconds(t)))
         if round(sim.t / self.period) % cfg.ground_truth_decimation == 0:
             if listened(self._fu_pub):
                 self._fu_pub.publish(vector3_stamped_from_array(sim.lumped_uncertainty(), t,
@@ -209,8 +237,8 @@ class SimulatorNode(Node):
             if listened(self._applied_pub):
                 self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame))
             if self._truth_pub is not None and listened(self._truth_pub):
-                self._truth_pub.publish(odometry_from_state(sim.eta, sim.nu, t, cfg.world_frame,
-                                                            cfg.body_frame))
+                self._truth_pub.publish(state if state is not None else odometry_cdr(
+                    sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame))
         self._published_wall = self._wall_now()
         self._awaiting = True
         if cfg.progress_period_s > 0.0 and sim.t >= self._next_progress - 1e-9:
@@ -253,6 +281,8 @@ class SimulatorNode(Node):
         and ``min_ground_truth_subscribers`` on ``actuator_states``.
         """
         cfg = self.config
+        if self._progress_sub is not None and self._progress_sub.get_publisher_count() < 1:
+            return False  # backpressure: the recorder's progress must be heard from t = 0
         if self._odom_pub.get_subscription_count() < cfg.min_odom_subscribers:
             return False
         if self.actuated and cfg.min_odom_subscribers > 0:
@@ -318,9 +348,11 @@ class SimulatorNode(Node):
             f"{wall:.3f} s wall time since the first state"
             + (f" ({self.slipped_s:.3f} s slipped)" if self.slipped_s else "") + ", "
             f"{round(self.sim.t / self.period) / wall:.1f} steps/s"
+            + ("" if self._progress_sub is None else
+               f"; held {self.holds} commands for the recorder ({self.held_s:.3f} s)")
             + ("" if self.sensor is None else
                f"; sensor: {self.sensor.samples} samples, {self.sensor.dropped} dropped"))
-        raise SystemExit(code)
+        self.exit_code = code  # run_node's spin loop ends after this callback
 
     # ------------------------------------------------------------------- callbacks
 
@@ -356,6 +388,30 @@ class SimulatorNode(Node):
             self._awaiting = False
             if self._final:
                 self._finish()
+                return
+            if self._recorder_behind():
+                self._held, self._held_since = True, self._last_command_wall
+                self.holds += 1
+                self.get_logger().info(
+                    f"waiting for the recorder at t = {self.sim.t:.3f} s (it reported "
+                    f"{self._recorded} messages per step topic)", throttle_duration_sec=5.0)
+                return  # stepped by _on_recorder_progress once the recorder caught up
+            self._step()
+
+    def _recorder_behind(self) -> bool:
+        """Backpressure: the next state would be more than ``max_recorder_lag`` steps ahead."""
+        if self._progress_sub is None:
+            return False
+        return round(self.sim.t / self.period) + 1 - self._recorded > self.max_recorder_lag
+
+    def _on_recorder_progress(self, msg: UInt64) -> None:
+        self._recorded = int(msg.data)
+        if self._held and not self.done and not self._recorder_behind():
+            self._held = False
+            now = self._wall_now()
+            self.held_s += now - self._held_since
+            # the watchdog measures the commander's silence, not the recorder's
+            self._last_command_wall = now
             self._step()
 
     def _watchdog_expired(self, now: float) -> bool:
@@ -420,6 +476,7 @@ class SimulatorNode(Node):
             return
         if self._final and self._watchdog_expired(now):
             self._finish()  # the command for the final state never came
+            return
         behind = int((now - self._published_wall) / self.period)
         if self._watchdog_expired(now) and behind >= 1:
             self._zero_thrust()  # free-run at wall pace with zero thrust
