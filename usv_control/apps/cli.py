@@ -176,10 +176,12 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--domain", type=int, default=60,
                       help="first ROS_DOMAIN_ID: the runs use domain .. domain + parallel - 1, "
                       "one run per domain at a time")
-    demo.add_argument("--ground-truth-decimation", type=int, default=10,
-                      help="publish the simulator's ground truth every n-th step")
-    demo.add_argument("--diagnostics-decimation", type=int, default=10,
-                      help="publish the controller's diagnostic vectors every n-th step")
+    demo.add_argument("--ground-truth-decimation", type=int, default=None,
+                      help="publish the simulator's ground truth every n-th step "
+                      "(default: at most 100 Hz)")
+    demo.add_argument("--diagnostics-decimation", type=int, default=None,
+                      help="publish the controller's diagnostic vectors every n-th step "
+                      "(default: at most 100 Hz)")
     demo.add_argument("--parallel", type=int, default=2, help="runs at a time (default 2)")
     demo.add_argument("--no-plots", action="store_true", help="metrics and report only")
     demo.set_defaults(func=_demo)

@@ -86,8 +86,11 @@ class DemoSettings:
         domain: First ``ROS_DOMAIN_ID``: the runs use ``domain`` to
             ``domain + parallel - 1``, each domain for one run at a time (a run takes a free
             one and gives it back when its nodes have exited).
-        ground_truth_decimation: Simulator publishes ``ground_truth/*`` every n-th state.
-        diagnostics_decimation: Controller publishes ``controller/*`` vectors every n-th step.
+        ground_truth_decimation: Simulator publishes ``ground_truth/*`` every n-th state
+            (None: at most 100 Hz, i.e. ``round(rate / 100)``, so a 100 Hz run records every
+            state and its metrics are the offline run's to the last digit).
+        diagnostics_decimation: Controller publishes ``controller/*`` vectors every n-th step
+            (None: at most 100 Hz, as above).
         watchdog_s: Simulator command watchdog [s] (wall time).
         timeout_factor: A run is aborted after ``duration * timeout_factor + 60`` s of wall time.
         parallel: Runs at a time (each on its own domain). A lockstep loop waits on DDS
@@ -99,8 +102,8 @@ class DemoSettings:
     """
 
     domain: int = 60
-    ground_truth_decimation: int = 10
-    diagnostics_decimation: int = 10
+    ground_truth_decimation: int | None = None
+    diagnostics_decimation: int | None = None
     watchdog_s: float = 5.0
     timeout_factor: float = 20.0
     parallel: int = 2
@@ -163,14 +166,15 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
                 progress(f"  [{label or controller}] {line.split('] ', 1)[-1]}")
     common = {"use_sim_time": "false"}  # lockstep runs on odometry stamps, no /clock needed
     params = lockstep_overrides(rate, recorded=True)
+    at_100hz = max(1, round(rate / 100.0))  # the analysis topics at most at 100 Hz
     params["usv_trajectory"].update(common, horizon_s=repr(float(horizon)))
     params["usv_controller"].update(
         common, controller=controller,
-        diagnostics_decimation=str(settings.diagnostics_decimation))
+        diagnostics_decimation=str(settings.diagnostics_decimation or at_100hz))
     params["usv_controller"].update(controller_overrides or {})
     params["usv_simulator"].update(
         stop_after_s=repr(float(duration)), watchdog_s=repr(settings.watchdog_s),
-        ground_truth_decimation=str(settings.ground_truth_decimation),
+        ground_truth_decimation=str(settings.ground_truth_decimation or at_100hz),
         max_recorder_lag=str(settings.max_recorder_lag),
         progress_period_s=repr(max(duration / 10.0, 0.1)))
     recorded = STACK_TOPICS
