@@ -20,6 +20,7 @@ rather than drifting silently.
 from __future__ import annotations
 
 import csv
+import os
 import signal
 import time
 from collections.abc import Sequence
@@ -190,6 +191,7 @@ def _one_pass(plan: list, clocks: list[bytes] | None, clock_pub, sent: list[floa
     """
     clock = time.perf_counter
     sleep = time.sleep
+    yield_cpu = os.sched_yield
     limit = behind.limit_s
     start = clock()
     for i, (target, publish, data) in enumerate(plan):
@@ -203,7 +205,7 @@ def _one_pass(plan: list, clocks: list[bytes] | None, clock_pub, sent: list[floa
                 sleep(target - now - SPIN_S)
             end = start + target
             while clock() < end:
-                pass
+                yield_cpu()  # let the middleware's threads run meanwhile
             now = clock() - start
         elif now - target >= limit:
             behind.late(i, now - target, now)
