@@ -205,3 +205,23 @@ def children(ppid: int, needle: bytes = b"usv_control.nodes.") -> dict[int, str]
         if int(stat[1]) == ppid and stat[0] != "Z" and needle in cmd:
             found[int(entry.name)] = cmd.replace(b"\0", b" ").decode(errors="replace")
     return found
+
+
+def node_pids(domain: int, node: str | None = None) -> list[int]:
+    """PIDs of the ``usv_control.nodes.<node>`` processes (any node if None) on ``domain``.
+
+    Read from /proc: the command line and the ``ROS_DOMAIN_ID`` of each process's environment.
+    """
+    needle = f"usv_control.nodes.{node or ''}".encode()
+    pids = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            cmd = (entry / "cmdline").read_bytes()
+            env = (entry / "environ").read_bytes().split(b"\0")
+        except OSError:
+            continue
+        if needle in cmd and f"ROS_DOMAIN_ID={domain}".encode() in env:
+            pids.append(int(entry.name))
+    return pids

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rostest import SCENARIO
+from rostest import SCENARIO, node_pids
 
 from usv_control.apps.demo import DemoSettings, lockstep_run
 from usv_control.apps.experiment import plan_runs, reference_for, simulate
@@ -32,18 +32,8 @@ DURATION = 2.0
 
 def _node_pid(node: str) -> int | None:
     """PID of the ``usv_control.nodes.<node>`` process on :data:`DOMAIN`, if it runs."""
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            cmd = (entry / "cmdline").read_bytes()
-            env = (entry / "environ").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if f"usv_control.nodes.{node}".encode() in cmd and \
-                f"ROS_DOMAIN_ID={DOMAIN}".encode() in env:
-            return int(entry.name)
-    return None
+    pids = node_pids(DOMAIN, node)
+    return pids[0] if pids else None
 
 
 def _wait(cond, timeout: float, what: str, worker: threading.Thread) -> None:

@@ -15,7 +15,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rostest import REPO, SCENARIO, children, ros_env, subreaper, with_sigint_ignored
+from rostest import (
+    REPO,
+    SCENARIO,
+    children,
+    node_pids,
+    ros_env,
+    subreaper,
+    with_sigint_ignored,
+)
 
 from usv_control.apps.demo import DemoSettings, lockstep_run
 from usv_control.apps.experiment import plan_runs, reference_for, simulate
@@ -137,22 +145,6 @@ def test_bringup_exits_nonzero_when_a_node_fails(tmp_path: Path, old: str, new: 
     assert old.split(":")[0] in (tmp_path / "logs" / f"{node}.log").read_text()
 
 
-def _node_pids(domain: int) -> list[int]:
-    """PIDs of usv node processes running on ``domain`` (from /proc)."""
-    pids = []
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            cmd = (entry / "cmdline").read_bytes()
-            env = (entry / "environ").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        if b"usv_control.nodes." in cmd and f"ROS_DOMAIN_ID={domain}".encode() in env:
-            pids.append(int(entry.name))
-    return pids
-
-
 def _wait_for(cond, timeout: float, what: str) -> None:
     import time
 
@@ -262,15 +254,15 @@ def test_demo_interrupted_stops_every_run(tmp_path: Path) -> None:
          "60", "--domain", "37", "--parallel", "2", "--no-plots"]),
         cwd=REPO, env=env, stdout=out, stderr=subprocess.STDOUT, text=True)
     try:
-        _wait_for(lambda: len(_node_pids(37)) == 4 and len(_node_pids(38)) == 4, 60,
+        _wait_for(lambda: len(node_pids(37)) == 4 and len(node_pids(38)) == 4, 60,
                   "both runs' four nodes")
         proc.send_signal(signal.SIGINT)
         proc.wait(timeout=60)
-        _wait_for(lambda: not _node_pids(37) and not _node_pids(38), 30, "the nodes to exit")
+        _wait_for(lambda: not node_pids(37) and not node_pids(38), 30, "the nodes to exit")
     finally:
         if proc.poll() is None:
             proc.kill()
-        for pid in _node_pids(37) + _node_pids(38):
+        for pid in node_pids(37) + node_pids(38):
             os.kill(pid, signal.SIGKILL)
         out.close()
     assert proc.returncode == 130

@@ -262,11 +262,22 @@ def test_nominal_point_over_dds_reproduces_the_offline_numbers(tmp_path):
     pytest.importorskip("rclpy")
     from rostest import ros_env
 
-    env = ros_env(7, tmp_path)
-    proc = _run_quick(tmp_path, "--dds", "rbf_ftfosmc", "--domain", "7", "--no-plots",
-                      env=env)
-    results = json.loads((tmp_path / "out" / "results.json").read_text())
-    dds = results["dds"]
+    from usv_control.apps.study.sensing_dds import KEPT_PACE
+
+    # The comparison's premise is real time. A run that missed the tolerances while the
+    # machine could not keep real time (the simulator's own pace, logged) is measured once
+    # more; a miss at real-time pace, or a second one, fails.
+    for attempt in ("first", "again"):
+        base = tmp_path / attempt
+        base.mkdir()
+        proc = _run_quick(base, "--dds", "rbf_ftfosmc", "--domain", "7", "--no-plots",
+                          env=ros_env(7, base))
+        results = json.loads((base / "out" / "results.json").read_text())
+        dds = results["dds"]
+        pace = dds.get("metrics", {}).get("real_time_factor")
+        if proc.returncode == 0 or pace is None or pace >= KEPT_PACE:
+            break
+    tmp_path = base
     assert proc.returncode == 0, "\n".join(dds["lines"]) + proc.stderr[-2000:]
     offline = results["summary"]["nominal"]["rbf_ftfosmc"]["median"]
     assert dds["ok"]
