@@ -284,16 +284,14 @@ def replay(bag: str | Path, options: ReplayOptions = ReplayOptions(),
         # start], its publisher's bound publish method, its bytes and its /clock bytes.
         t0 = messages[0].t_ns
         n = len(messages)
-        targets = ((np.array([m.t_ns for m in messages], dtype=np.int64) - t0) * 1e-9
-                   / options.rate)
+        offsets = (np.array([m.t_ns for m in messages], dtype=np.int64) - t0) * 1e-9  # bag s
+        targets = offsets / options.rate
         plan = list(zip(targets.tolist(), [pubs[m.topic].publish for m in messages],
                         [m.data for m in messages]))
         clocks = [clock_cdr(m.t_ns) for m in messages] if clock_pub is not None else None
         sent = [0.0] * n
         stats = LatenessStats()
-        behind = _Behind(options.behind_ms * 1e-3, ((np.array([m.t_ns for m in messages],
-                                                              dtype=np.int64) - t0) * 1e-9
-                                                    ).tolist(), log)
+        behind = _Behind(options.behind_ms * 1e-3, offsets.tolist(), log)
         schedule = _ScheduleFile(options.schedule_csv, messages, targets)
         passes = published = 0
         try:
