@@ -24,8 +24,8 @@ from itertools import repeat
 
 import numpy as np
 
-__all__ = ["SCALAR_MAX", "clip_unit", "elementwise", "elementwise1", "fast_power", "power",
-           "remainder_2pi", "select", "sgn"]
+__all__ = ["SCALAR_MAX", "clip_unit", "elementwise", "elementwise1", "fast_power", "matvec3",
+           "power", "remainder_2pi", "select", "sgn"]
 
 #: Arrays of at most this many elements are evaluated on Python floats. Measured (FTFOSMC
 #: surface and reaching law): floats ~1.2 us per element, arrays ~70 us plus ~0.3 us per
@@ -92,6 +92,20 @@ def remainder_2pi(x):
     r = np.fmod(x, _TWO_PI)
     r = np.where(r > _PI, r - _TWO_PI, r)
     return np.where(r < -_PI, r + _TWO_PI, r)
+
+
+def matvec3(m, x0, x1, x2) -> tuple:
+    """``m @ [x0, x1, x2]`` as three sums ``(m_i0 x0 + m_i1 x1) + m_i2 x2``, in this order.
+
+    ``m`` is a 3 x 3 matrix (nested sequences of floats, or a ``(3, 3)`` array) or a stack
+    whose entries ``m[..., i, j]`` are ``(N,)`` columns; ``x0, x1, x2`` are floats or ``(N,)``
+    columns. Separate IEEE multiplies and adds, no BLAS: a float and a column give the same
+    bits on every CPU, where a 3 x 3 BLAS product rounds by kernel (FMA or not, the order of
+    the sum), which OpenBLAS picks by processor and by the shape of the call (docs/batch.md).
+    """
+    (a, b, c), (d, e, f), (g, h, i) = m
+    return ((a * x0 + b * x1) + c * x2, (d * x0 + e * x1) + f * x2,
+            (g * x0 + h * x1) + i * x2)
 
 
 def select(cond, if_true, if_false):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from usv_control.control.elementwise import fast_power, power, remainder_2pi
+from usv_control.control.elementwise import fast_power, matvec3, power, remainder_2pi
 from usv_control.control.rbf import RbfConfig, RbfEstimator
 from usv_control.params import param
 from usv_sim.cybership2 import CyberShip2
@@ -161,10 +161,10 @@ class TrackingController(abc.ABC):
         self.vector_shape: tuple[int, ...] = (3,) if self.batch is None else (self.batch, 3)
         self.options = options or CommonOptions()
         self.model = CyberShip2(model)
-        self._M = self.model.M
-        self._MT = np.ascontiguousarray(self._M.T)
-        self._neg_M_inv_T = np.ascontiguousarray(-self.model.M_inv.T)
-        self._M_inv_T = np.ascontiguousarray(self.model.M_inv.T)
+        # 3 x 3 products as explicit sums (elementwise.matvec3): the same bits for one vessel
+        # and a batch on every CPU, which BLAS does not promise (docs/batch.md)
+        self._M = self.model.M.tolist()
+        self._M_inv = self.model.M_inv.tolist()
         limits = np.asarray(self.options.saturation, dtype=float)
         self._limits = np.where(limits > 0.0, limits, np.inf)
         self._limited = bool(np.isfinite(self._limits).any())
@@ -213,9 +213,9 @@ class TrackingController(abc.ABC):
 
     def _world_deficit(self, tau_achieved: np.ndarray) -> np.ndarray:
         c, s_, tau_raw = self._last_rotation
-        body = (tau_achieved - tau_raw) @ self._M_inv_T
-        d = np.stack((c * body[..., 0] - s_ * body[..., 1],
-                      s_ * body[..., 0] + c * body[..., 1], body[..., 2]), axis=-1)
+        diff = tau_achieved - tau_raw
+        bx, by, bn = matvec3(self._M_inv, diff[..., 0], diff[..., 1], diff[..., 2])
+        d = np.stack((c * bx - s_ * by, s_ * bx + c * by, bn), axis=-1)
         return np.where(np.isfinite(d), d, 0.0)
 
     def _back_calculated(self, signal: np.ndarray) -> np.ndarray:
@@ -276,12 +276,13 @@ class TrackingController(abc.ABC):
             ax, ay, apsi = a_cmd.tolist()
             wx = ax + r * x2y
             wy = ay - r * x2x
-            tau_raw = self._M @ np.array([c * wx + s_ * wy, -s_ * wx + c * wy, apsi])
+            tau_raw = np.array(matvec3(self._M, c * wx + s_ * wy, -s_ * wx + c * wy, apsi))
         else:
             ax, ay, apsi = a_cmd[:, 0], a_cmd[:, 1], a_cmd[:, 2]
             wx = ax + r * x2y
             wy = ay - r * x2x
-            tau_raw = _rows_batch(c * wx + s_ * wy, -s_ * wx + c * wy, apsi) @ self._MT
+            tau_raw = _rows_batch(*matvec3(self._M, c * wx + s_ * wy, -s_ * wx + c * wy,
+                                           apsi))
         if self._limited:
             tau = np.clip(tau_raw, -self._limits, self._limits)
             saturated = np.abs(tau_raw) > self._limits
@@ -306,7 +307,7 @@ class TrackingController(abc.ABC):
             model = self.model
             cd = model.coriolis(nu) + model.damping(nu)
             if self.batch is None:
-                body = -model.M_inv @ (cd @ nu)
+                rows = cd.tolist()
                 c, s_ = math.cos(eta[2]), math.sin(eta[2])
                 return np.array([c * body[0] - s_ * body[1], s_ * body[0] + c * body[1],
                                  body[2]])
