@@ -94,3 +94,68 @@ def test_feed_achieved_checks_its_shape():
         law.feed_achieved(np.zeros(2))
     law.feed_achieved(np.zeros(3))  # before the first step: ignored
     assert dataclasses.is_dataclass(law.options)
+
+
+def _open_loop(common: CommonOptions, kind: str, steps: int = 300):
+    """Feed one fixed state sequence to a law (no plant), every command clipped to 0.2 N.
+
+    The limits bind on every axis from the first step, so every step carries a deficit. The
+    same inputs go to every law of a comparison, so what each memory holds differs only by
+    what its anti-windup did. Returns ``(surfaces, weights, k_hats)`` per step.
+    """
+    law = make_controller(ControllerConfig(kind=kind, common=common), DT)
+    ref = Circle()
+    surfaces, weights, gains = [], [], []
+    for k in range(steps):
+        t = k * DT
+        r = ref.sample(t)
+        eta = np.array([0.3 * np.cos(t), -0.2 + 0.1 * t, 0.4 * np.sin(2 * t)])
+        nu = np.array([0.1, -0.05 * np.cos(t), 0.02])
+        law.step(t, eta, nu, r.x_r, r.x_r_dot, r.x_r_ddot)
+        surfaces.append(law.state.surface.copy())
+        weights.append(None if law.estimator is None else law.estimator.weights.copy())
+        gains.append(getattr(law, "k_hat", np.zeros(3)).copy())
+    return np.array(surfaces), weights, np.array(gains)
+
+
+def _scoped(mode: str, **scope) -> CommonOptions:
+    return CommonOptions(saturation=(0.2, 0.2, 0.2), anti_windup=AntiWindup(mode), **scope)
+
+
+@pytest.mark.parametrize("mode", ["freeze", "back_calculation"])
+def test_default_scope_holds_the_weights_and_leaves_the_surface_integral(mode):
+    s_none, w_none, _ = _open_loop(_scoped("none"), "rbf_ftfosmc")
+    s_def, w_def, _ = _open_loop(_scoped(mode), "rbf_ftfosmc")
+    # the surface integral took every sample as without anti-windup: bit for bit
+    assert np.array_equal(s_def, s_none)
+    # the weights did not: without anti-windup they adapt, with it they are held back
+    grown_none = np.linalg.norm(w_none[-1], axis=-1)
+    grown_def = np.linalg.norm(w_def[-1], axis=-1)
+    assert grown_none.min() > 1e-3
+    assert np.all(grown_def < 0.5 * grown_none)
+    if mode == "freeze":  # every axis misses every command: W is held from the second
+        # step on (the first step has no deficit yet and adapts as without anti-windup)
+        assert np.array_equal(w_def[0], w_none[0])
+        assert all(np.array_equal(w, w_def[0]) for w in w_def[1:])
+
+
+@pytest.mark.parametrize("mode", ["freeze", "back_calculation"])
+def test_surface_scope_moves_the_surface_and_not_the_weights(mode):
+    s_none, w_none, _ = _open_loop(_scoped("none"), "rbf_ftfosmc")
+    s_srf, w_srf, _ = _open_loop(_scoped(mode, anti_windup_rbf=False, anti_windup_surface=True),
+                                 "rbf_ftfosmc")
+    # the weights see the same adaptation signal sigma = e_dot + g as without anti-windup
+    assert all(np.array_equal(a, b) for a, b in zip(w_srf, w_none))
+    # the integral I^0.7 g took zero (freeze) or a shrunk g (back-calculation): s moved
+    assert np.abs(s_srf - s_none).max() > 1e-3
+
+
+def test_adaptive_gain_scope():
+    _, _, k_none = _open_loop(_scoped("none"), "afntsmc")
+    _, _, k_on = _open_loop(_scoped("freeze"), "afntsmc")
+    _, _, k_off = _open_loop(_scoped("freeze", anti_windup_adaptive_gain=False), "afntsmc")
+    assert k_none[-1].min() > 0.05        # the gain adapts on every axis without anti-windup
+    # held from the second step on (the first has no deficit yet and adapts)
+    assert np.array_equal(k_on[0], k_none[0])
+    assert np.all(k_on[1:] == k_on[0])
+    assert np.array_equal(k_off, k_none)  # out of scope: as without anti-windup

@@ -85,6 +85,12 @@ class CommonOptions:
         anti_windup_gain: Back-calculation gain ``k_b`` [s].
         anti_windup_tolerance: Deficit ``|delta_a_i|`` above which axis ``i`` counts as not
             achieved (freeze) [m/s^2 or rad/s^2].
+        anti_windup_rbf: Anti-windup acts on the RBF weights.
+        anti_windup_adaptive_gain: Anti-windup acts on AFNTSMC's adaptive switching gain.
+        anti_windup_surface: Anti-windup acts on the fractional integral of FTFOSMC's surface
+            (``I^0.7 g``). Off by default: holding that integral while the actuators saturate
+            moves the sliding surface itself, and the saturated loop then settles later or not
+            at all (docs/practical.md#anti-windup-per-state).
     """
 
     compensation: Compensation = param(Compensation.NONE, "lumped-uncertainty compensation")
@@ -97,6 +103,12 @@ class CommonOptions:
     anti_windup_tolerance: float = param(
         1e-6, "acceleration deficit above which an axis counts as not achieved "
         "[m/s^2, rad/s^2]", 0.0, 1e3, open_low=True)
+    anti_windup_rbf: bool = param(True, "anti-windup acts on the RBF weights")
+    anti_windup_adaptive_gain: bool = param(
+        True, "anti-windup acts on AFNTSMC's adaptive switching gain K_hat")
+    anti_windup_surface: bool = param(
+        False, "anti-windup acts on the fractional integral of the FTFOSMC surface "
+        "(off: it would move the surface itself)")
 
 
 @dataclass
@@ -178,6 +190,10 @@ class TrackingController(abc.ABC):
         self.steps = 0
         self._anti_windup = self.options.anti_windup
         self._aw_active = self._anti_windup is not AntiWindup.NONE
+        # which memories the anti-windup acts on (each law reads its own flag)
+        self._aw_rbf = self._aw_active and self.options.anti_windup_rbf
+        self._aw_adaptive_gain = self._aw_active and self.options.anti_windup_adaptive_gain
+        self._aw_surface = self._aw_active and self.options.anti_windup_surface
         self._deficit: np.ndarray | None = None    # delta_a of the last command (world)
         self._last_rotation: tuple | None = None   # (cos psi, sin psi, tau_raw) of that step
         self._aw_frozen: np.ndarray | None = None  # this step: axes not to adapt
@@ -309,13 +325,17 @@ class TrackingController(abc.ABC):
             if self.batch is None:
                 rows = cd.tolist()
                 c, s_ = math.cos(eta[2]), math.sin(eta[2])
-                return np.array([c * body[0] - s_ * body[1], s_ * body[0] + c * body[1],
-                                 body[2]])
-            body = np.matmul(cd, nu[:, :, None])[:, :, 0] @ self._neg_M_inv_T
-            c, s_ = np.cos(eta[:, 2]), np.sin(eta[:, 2])
-            return _rows_batch(c * body[:, 0] - s_ * body[:, 1],
-                               s_ * body[:, 0] + c * body[:, 1], body[:, 2])
+            else:  # (N, 3, 3): entry (i, j) as an (N,) column
+                rows = [[cd[:, i, j] for j in range(3)] for i in range(3)]
+                c, s_ = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+            bx, by, bn = matvec3(self._M_inv, *matvec3(rows, nu[..., 0], nu[..., 1], nu[..., 2]))
+            bx, by, bn = -bx, -by, -bn
+            world = (c * bx - s_ * by, s_ * bx + c * by, bn)
+            return np.array(world) if self.batch is None else _rows_batch(*world)
         f_hat, h = self.estimator.estimate(e, e_dot)
+        if not self._aw_rbf:
+            self.estimator.adapt(h, adapt_signal)
+            return f_hat
         if self._aw_correction is not None:
             adapt_signal = self._back_calculated(adapt_signal)
         self.estimator.adapt(h, adapt_signal, self._aw_frozen)

@@ -187,7 +187,9 @@ class Ftfosmc(TrackingController):
 
     def _virtual_control(self, e, e_dot):
         g, g_dot = elementwise(self._surface_kernel, e, e_dot)
-        if self._aw_frozen is not None:  # anti-windup: the integrals take nothing new
+        if not self._aw_surface:  # the surface integral adapts regardless (the default)
+            s = self._op_e.update(e) + self._op_g.update(g)
+        elif self._aw_frozen is not None:  # anti-windup: the integrals take nothing new
             frozen = self._aw_frozen
             s = (self._op_e.update(np.where(frozen, 0.0, e) if self.orders[0] < 0.0 else e)
                  + self._op_g.update(np.where(frozen, 0.0, g) if self.orders[1] < 0.0 else g))

@@ -139,11 +139,12 @@ class Afntsmc(_TerminalSmc):
         direction = sat(s / g.boundary_layer)
         term = self.k_hat * direction
         drive = np.abs(s)
-        if self._aw_correction is not None:  # back-calculation: k_hat's share of the deficit
+        scoped = self._aw_adaptive_gain
+        if scoped and self._aw_correction is not None:  # back-calculation: k_hat's share
             drive = np.clip(drive - self._aw_correction * direction, 0.0, drive)
         k_dot = g.gamma_k * drive - g.sigma_k * self.k_hat
         k_new = np.clip(self.k_hat + self.dt * k_dot, 0.0, g.k_max)
-        if self._aw_frozen is not None:  # freeze: no adaptation on axes not achieved
+        if scoped and self._aw_frozen is not None:  # freeze: no adaptation on axes not met
             k_new = np.where(self._aw_frozen, self.k_hat, k_new)
         self.k_hat = k_new
         return term
