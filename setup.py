@@ -27,6 +27,8 @@ setup(
         "numpy>=1.24",
         "scipy>=1.10",
         "daqp>=0.11",
+        "casadi>=3.6",   # the time-optimal manoeuvre (usv_control.analysis.minimum_time)
+        "optuna>=4.0",   # usv tune
         "matplotlib>=3.6",
         "PyYAML>=6.0",
         "rosbags>=0.11.9",

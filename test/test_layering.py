@@ -18,8 +18,9 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("usv_control", "usv_sim", "usv_msgs_py")
-LAYERS = ("params", "control", "estimation", "analysis", "config", "bags", "nodes", "apps")
-CORE = {"params", "control", "estimation", "analysis", "config"}
+LAYERS = ("params", "control", "estimation", "analysis", "config", "studies", "bags", "nodes",
+          "apps")
+CORE = {"params", "control", "estimation", "analysis", "config", "studies"}
 #: Top-level modules that belong to ROS (client library, message packages, bag-type support).
 ROS_ROOTS = ("rclpy", "rosidl_runtime_py", "rosidl_parser", "rcl_interfaces", "builtin_interfaces",
              "lifecycle_msgs", "rosgraph_msgs")

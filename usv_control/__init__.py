@@ -9,10 +9,11 @@ draws it):
 * ``estimation`` the state observer (EKF on the vessel model: pose, body velocity, force bias);
 * ``analysis``  the closed-loop runner (one vessel or a batch), run logs, metrics, plots, reports;
 * ``config``    the typed schema of the YAML files in ``config/`` (nodes and scenarios);
+* ``studies``   studies over many closed-loop runs, one subpackage each (``tuning``: usv tune);
 * ``bags``      rosbag2/MCAP I/O, info, analysis from bags, export, replay;
 * ``nodes``     the ROS 2 nodes (thin: messages and parameters around the core);
 * ``apps``      the ``usv`` command line: experiment, bringup, demo.
 
-``params``, ``control``, ``estimation``, ``analysis`` and ``config`` are the pure core: numpy/scipy
-only, no rclpy and no ROS message types.
+``params``, ``control``, ``estimation``, ``analysis``, ``config`` and ``studies`` are the pure
+core: no rclpy, no ROS message types, no bag libraries.
 """

@@ -218,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
     study_parser(sub.add_parser("study", help="Monte Carlo studies over many starts "
                                 "(fixed-time claim, ...)"))
 
+    from usv_control.apps import tune as tune_app
+
+    tune = sub.add_parser("tune", help="gains for a vessel: multi-objective search (Optuna) "
+                          "over seeded starts, checked on held-out starts; writes tuned.yaml")
+    tune_app.add_arguments(tune)
+    tune.set_defaults(func=tune_app.run)
+
     bag = sub.add_parser("bag", help="inspect, replay, analyse and export recorded bags")
     bsub = bag.add_subparsers(dest="bag_command", required=True)
     info = bsub.add_parser("info", help="topics, types, counts, rates, duration, gaps")

@@ -158,7 +158,8 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ParamError(f"{path}: expected a mapping of node sections")
     known = {"usv_simulator", "usv_trajectory", "usv_controller", "usv_experiment",
              "usv_recorder", "usv_allocator", "usv_observer",
-             "usv_study"}  # a study's settings (usv_control.config.study), not a node
+             "usv_study",  # a study's settings (usv_control.config.study), not a node
+             "usv_tune", "tune"}  # the tuner's settings (usv_control.studies.tuning.spec)
     unknown = sorted(set(doc) - known)
     if unknown:
         raise ParamError(f"{path}: unknown section {unknown[0]!r}; valid: "

@@ -1,0 +1,222 @@
+"""One start's closed loop and its scores: the work unit of a tune.
+
+A :class:`Unit` carries everything its run needs (the vessel, the law's configuration, the
+start and its conditions), so it can run in any process. :func:`evaluate_start` runs it
+through the same closed loops as ``usv experiment`` (the batch runner for a body-wrench
+scenario, :func:`usv_control.analysis.actuated.simulate_actuated` through the allocator and
+the actuator model for an actuated one; analytic reference, exact state) and scores it
+(docs/tuning.md#objectives-and-constraints):
+
+* ``settling_s``: the time from which the planar error stays within the position band and the
+  heading error within the heading band, if that is at least ``hold_s`` before the end (a run
+  that enters the band only in its last seconds has not shown that it stays);
+* ``ratio``: ``settling_s`` over the start's minimum time (censored at ``duration_s`` for a run
+  that never settles);
+* ``roughness``: total variation of the commands per second of run, each command normalised by
+  its range (actuators: the five commands over their position range; body wrench: ``X, Y, N``
+  over the command limit, or per newton without one) [1/s];
+* ``effort``: mean square of the wrench that acted, ``(1/T) int tau^T tau dt`` [N^2];
+* ``excess``: the largest command beyond its limit, as a fraction of the limit (0 within).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from usv_control.analysis.actuated import ActuatorTrace, simulate_actuated
+from usv_control.analysis.batch import LogRecorder, simulate_batch
+from usv_control.analysis.metrics import settling_time
+from usv_control.analysis.runlog import RunLog
+from usv_control.control.allocation import AllocatorConfig
+from usv_control.control.controllers import ControllerConfig
+from usv_control.control.trajectories import Reference
+from usv_control.studies.tuning.spec import Start
+from usv_sim.actuators import CyberShip2ActuatorParams
+from usv_sim.parameters import parameter_set
+
+__all__ = ["Simulated", "StartScore", "Unit", "Vessel", "evaluate_start", "scaled_lags",
+           "simulate_unit"]
+
+
+@dataclass(frozen=True)
+class Vessel:
+    """What stays the same for every run of a tune.
+
+    Attributes:
+        plant_set: Parameter set of the simulated hull.
+        step_s: Integration step [s].
+        reference: Reference (world NED).
+        control_period_s: Control period [s].
+        duration_s: Simulated time of a run [s].
+        hold_s: Time a settled run must have stayed in the bands at the end [s].
+        position_band_m, heading_band_rad: Settling bands [m], [rad].
+        actuators: Simulated actuators (None: the body wrench acts exactly).
+        allocator: Allocation weights (actuated).
+        allocator_actuators: Actuators the allocator believes in (default ``actuators``).
+        command_limit: Per axis [N, N, N m] (inf: none).
+    """
+
+    plant_set: str
+    step_s: float
+    reference: Reference
+    control_period_s: float
+    duration_s: float
+    hold_s: float
+    position_band_m: float
+    heading_band_rad: float
+    actuators: CyberShip2ActuatorParams | None = None
+    allocator: AllocatorConfig | None = None
+    allocator_actuators: CyberShip2ActuatorParams | None = None
+    command_limit: tuple[float, float, float] = (math.inf, math.inf, math.inf)
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One closed-loop run of a tune: a law on a vessel from a start.
+
+    Attributes:
+        vessel: The vessel and the run settings.
+        controller: The law with the trial's gains.
+        start: Start and conditions.
+        minimum_time_s: The start's minimum time [s] (None: none is known; the ratio is then
+            the settling time in seconds).
+        label: For progress lines.
+    """
+
+    vessel: Vessel
+    controller: ControllerConfig
+    start: Start
+    minimum_time_s: float | None
+    label: str = ""
+
+
+@dataclass(frozen=True)
+class StartScore:
+    """The scores of one run (see the module docstring for the definitions).
+
+    Attributes:
+        index: The start's index.
+        settled: Settled at least ``hold_s`` before the end.
+        diverged: The run diverged (non-finite or runaway state or command).
+        settling_s: Settling time [s] (inf if not settled).
+        ratio: Settling over minimum time (censored at the run's duration).
+        roughness: Normalised total variation of the commands per second [1/s].
+        effort: Mean square of the acting wrench [N^2].
+        excess: Largest command beyond its limit, fraction of the limit.
+        wall_s: Wall time of the run [s].
+    """
+
+    index: int
+    settled: bool
+    diverged: bool
+    settling_s: float
+    ratio: float
+    roughness: float
+    effort: float
+    excess: float
+    wall_s: float
+
+
+def scaled_lags(actuators: CyberShip2ActuatorParams, factor: float
+                ) -> CyberShip2ActuatorParams:
+    """``actuators`` with every servo time constant multiplied by ``factor``."""
+    if factor == 1.0:
+        return actuators
+    return dataclasses.replace(actuators, tau_main=actuators.tau_main * factor,
+                               tau_bow=actuators.tau_bow * factor,
+                               tau_rudder=actuators.tau_rudder * factor)
+
+
+@dataclass
+class Simulated:
+    """One run of a unit, before scoring.
+
+    Attributes:
+        log: The run (true state, reference, the controller's command).
+        trace: The actuator trace of an actuated run (None for body wrench).
+        commands: What was sent to the vessel, per control step: the actuator commands
+            ``(K, 5)`` or the body wrench ``(K, 3)``.
+        span: Range of each command (the roughness normalisation).
+        acting: The wrench that acted on the hull, per control step ``(K, 3)`` [N, N, N m].
+        excess: Largest command beyond its limit, fraction of the limit.
+        diverged: The run diverged.
+    """
+
+    log: RunLog
+    trace: ActuatorTrace | None
+    commands: np.ndarray
+    span: np.ndarray
+    acting: np.ndarray
+    excess: float
+    diverged: bool
+
+
+def simulate_unit(unit: Unit) -> Simulated:
+    """Run ``unit``'s closed loop (no scoring)."""
+    v, s = unit.vessel, unit.start
+    if v.actuators is not None:
+        simulated = scaled_lags(v.actuators, s.lag_scale)
+        log, trace, info = simulate_actuated(
+            unit.controller, v.plant_set, v.step_s, s.disturbance_scale, s.eta0, s.nu0,
+            v.reference, v.duration_s, v.control_period_s, simulated, v.allocator,
+            unit.label, None, v.allocator_actuators or v.actuators)
+        span = np.asarray(simulated.upper) - np.asarray(simulated.lower)
+        # the allocator's commands are within the actuators' limits by construction
+        return Simulated(log, trace, trace.commands, span, trace.applied, 0.0,
+                         info["diverged_at_s"] is not None)
+    steps = int(round(v.duration_s / v.control_period_s))
+    recorder = LogRecorder(steps + 1)
+    result = simulate_batch(unit.controller, parameter_set(v.plant_set), v.step_s,
+                            s.disturbance_scale, np.asarray(s.eta0, float),
+                            np.asarray(s.nu0, float), v.reference, v.duration_s,
+                            v.control_period_s, [recorder], None, unit.label)
+    log = recorder.log(unit.label)
+    limit = np.asarray(v.command_limit, dtype=float)
+    limited = np.isfinite(limit)
+    excess = 0.0
+    if limited.any() and log.tau.size:
+        over = np.abs(log.tau[:, limited]) / limit[limited] - 1.0
+        excess = max(0.0, float(np.nanmax(over)))
+    return Simulated(log, None, log.tau, np.where(limited, 2.0 * limit, 1.0), log.tau, excess,
+                     result.diverged_at_s is not None
+                     and bool(np.isfinite(result.diverged_at_s)))
+
+
+def evaluate_start(unit: Unit) -> StartScore:
+    """Run ``unit`` and score it."""
+    wall0 = time.perf_counter()
+    v, s = unit.vessel, unit.start
+    run = simulate_unit(unit)
+    log = run.log
+    t = log.t
+    if run.diverged or t.size < 2 or not np.isfinite(log.error).all():
+        return StartScore(s.index, False, True, math.inf, _censored(unit), math.inf, math.inf,
+                          run.excess, time.perf_counter() - wall0)
+    e = log.error
+    ts_pos = settling_time(t, np.hypot(e[:, 0], e[:, 1]), v.position_band_m)
+    ts_psi = settling_time(t, e[:, 2], v.heading_band_rad)
+    ts = math.inf if ts_pos is None or ts_psi is None else max(ts_pos, ts_psi)
+    settled = ts <= v.duration_s - v.hold_s
+    if not settled:
+        ts = math.inf
+    duration = float(t[-1] - t[0])
+    commands = run.commands[np.isfinite(run.commands).all(axis=1)]
+    roughness = float((np.abs(np.diff(commands, axis=0)) / run.span).sum()) / duration
+    ok = np.isfinite(run.acting).all(axis=1)
+    sq = np.sum(run.acting[ok] ** 2, axis=1)
+    effort = float(np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t[ok]))) / duration
+    tmin = unit.minimum_time_s
+    ratio = (ts / tmin if tmin else ts) if settled else _censored(unit)
+    return StartScore(s.index, settled, False, ts, ratio, roughness, effort, run.excess,
+                      time.perf_counter() - wall0)
+
+
+def _censored(unit: Unit) -> float:
+    """The ratio of a run that never settled: its duration over the minimum time."""
+    tmin = unit.minimum_time_s
+    return unit.vessel.duration_s / tmin if tmin else unit.vessel.duration_s
