@@ -115,12 +115,28 @@ def test_a_start_is_scored_as_its_log_says(tmp_path):
     assert score.settled == (ts <= 3.0 - 0.5)
     if score.settled:
         assert score.settling_s == ts and score.ratio == pytest.approx(ts / 1.5, rel=1e-12)
+
     tv = sum(abs(tau[k + 1, i] - tau[k, i]) / (2.0 * lim)
              for k in range(len(t) - 1) for i, lim in enumerate((10.0, 10.0, 5.0)))
     assert score.roughness == pytest.approx(tv / 3.0, rel=1e-9)
     sq = (tau**2).sum(axis=1)
     assert score.effort == pytest.approx(np.trapezoid(sq, t) / 3.0, rel=1e-9)
     assert score.excess == 0.0 and np.abs(tau).max() <= 10.0  # clipped by the saturation
+
+
+def test_a_start_that_never_settles_is_ranked_by_its_last_error(tmp_path):
+    # bands far too narrow to reach in 3 s: not settled, scored by the tail error
+    spec = load_tune(_tune_file(tmp_path, {**QUICK, "position_band_m": 1e-6,
+                                           "heading_band_rad": 1e-6}))
+    unit = Unit(vessel_of(spec), spec.base, spec.search_starts[1], 2.0)
+    score = evaluate_start(unit)
+    e, t = simulate_unit(unit).log.error, simulate_unit(unit).log.t
+    tail = t >= t[-1] - 0.5
+    worst = np.maximum(np.hypot(e[tail, 0], e[tail, 1]), np.abs(e[tail, 2])) / 1e-6
+    expected = (3.0 + 0.5 * math.log2(1.0 + math.sqrt(np.mean(worst**2)))) / 2.0
+    assert not score.settled and score.settling_s == math.inf
+    assert score.ratio == pytest.approx(expected, rel=1e-12)
+    assert score.ratio > 3.0 / 2.0  # after every start that settles within the run
 
 
 def test_excess_over_a_command_limit_is_measured(tmp_path):

@@ -10,8 +10,12 @@ the actuator model for an actuated one; analytic reference, exact state) and sco
 * ``settling_s``: the time from which the planar error stays within the position band and the
   heading error within the heading band, if that is at least ``hold_s`` before the end (a run
   that enters the band only in its last seconds has not shown that it stays);
-* ``ratio``: ``settling_s`` over the start's minimum time (censored at ``duration_s`` for a run
-  that never settles);
+* ``ratio``: ``settling_s`` over the start's minimum time. A run that settles too late (within
+  the last ``hold_s``) counts with its settling time, one that never settles with
+  ``duration_s + hold_s log2(1 + E)``, ``E`` the RMS over its last ``hold_s`` of the larger
+  of the two errors in units of their bands (a diverged run: ``E = 1e6``): every run that
+  settles in time ranks before every one that does not, and among those that do not, the
+  nearer the better, so the search has a slope to follow before anything settles;
 * ``roughness``: total variation of the commands per second of run, each command normalised by
   its range (actuators: the five commands over their position range; body wrench: ``X, Y, N``
   over the command limit, or per newton without one) [1/s];
@@ -104,7 +108,8 @@ class StartScore:
         settled: Settled at least ``hold_s`` before the end.
         diverged: The run diverged (non-finite or runaway state or command).
         settling_s: Settling time [s] (inf if not settled).
-        ratio: Settling over minimum time (censored at the run's duration).
+        ratio: Settling over minimum time; for a run that never settled, the censored value
+            of the module docstring.
         roughness: Normalised total variation of the commands per second [1/s].
         effort: Mean square of the acting wrench [N^2].
         excess: Largest command beyond its limit, fraction of the limit.
@@ -195,13 +200,21 @@ def evaluate_start(unit: Unit) -> StartScore:
     log = run.log
     t = log.t
     if run.diverged or t.size < 2 or not np.isfinite(log.error).all():
-        return StartScore(s.index, False, True, math.inf, _censored(unit), math.inf, math.inf,
-                          run.excess, time.perf_counter() - wall0)
+        return StartScore(s.index, False, True, math.inf, _censored(unit, DIVERGED_ERROR),
+                          math.inf, math.inf, run.excess, time.perf_counter() - wall0)
     e = log.error
     ts_pos = settling_time(t, np.hypot(e[:, 0], e[:, 1]), v.position_band_m)
     ts_psi = settling_time(t, e[:, 2], v.heading_band_rad)
     ts = math.inf if ts_pos is None or ts_psi is None else max(ts_pos, ts_psi)
     settled = ts <= v.duration_s - v.hold_s
+    tmin = unit.minimum_time_s
+    if math.isfinite(ts):
+        ratio = ts / tmin if tmin else ts
+    else:
+        tail = t >= t[-1] - v.hold_s
+        worst = np.maximum(np.hypot(e[tail, 0], e[tail, 1]) / v.position_band_m,
+                           np.abs(e[tail, 2]) / v.heading_band_rad)
+        ratio = _censored(unit, float(np.sqrt(np.mean(worst**2))))
     if not settled:
         ts = math.inf
     duration = float(t[-1] - t[0])
@@ -210,13 +223,17 @@ def evaluate_start(unit: Unit) -> StartScore:
     ok = np.isfinite(run.acting).all(axis=1)
     sq = np.sum(run.acting[ok] ** 2, axis=1)
     effort = float(np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t[ok]))) / duration
-    tmin = unit.minimum_time_s
-    ratio = (ts / tmin if tmin else ts) if settled else _censored(unit)
     return StartScore(s.index, settled, False, ts, ratio, roughness, effort, run.excess,
                       time.perf_counter() - wall0)
 
 
-def _censored(unit: Unit) -> float:
-    """The ratio of a run that never settled: its duration over the minimum time."""
+#: The error (in band units) a diverged run is scored with.
+DIVERGED_ERROR = 1e6
+
+
+def _censored(unit: Unit, error: float) -> float:
+    """The ratio of a run that never settled, ``error`` band units off over its last hold."""
+    v = unit.vessel
+    score = v.duration_s + v.hold_s * math.log2(1.0 + min(error, DIVERGED_ERROR))
     tmin = unit.minimum_time_s
-    return unit.vessel.duration_s / tmin if tmin else unit.vessel.duration_s
+    return score / tmin if tmin else score
