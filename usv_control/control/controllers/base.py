@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from usv_control.control.auxiliary import AuxiliarySystem
 from usv_control.control.elementwise import fast_power, matvec3, power, remainder_2pi
 from usv_control.control.rbf import RbfConfig, RbfEstimator
 from usv_control.params import param
@@ -91,6 +92,11 @@ class CommonOptions:
             (``I^0.7 g``). Off by default: holding that integral while the actuators saturate
             moves the sliding surface itself, and the saturated loop then settles later or not
             at all (docs/practical.md#anti-windup-per-state).
+        auxiliary_system: The law works on the error less what the actuators could not
+            deliver, held by a second-order filter of the acceleration deficit
+            (:mod:`usv_control.control.auxiliary`, docs/practical.md#auxiliary-system).
+        auxiliary_frequency: Natural frequency of that filter [rad/s].
+        auxiliary_damping: Its damping ratio.
     """
 
     compensation: Compensation = param(Compensation.NONE, "lumped-uncertainty compensation")
@@ -109,6 +115,13 @@ class CommonOptions:
     anti_windup_surface: bool = param(
         False, "anti-windup acts on the fractional integral of the FTFOSMC surface "
         "(off: it would move the surface itself)")
+    auxiliary_system: bool = param(
+        False, "saturation-aware auxiliary system: the law sees the error less the part the "
+        "actuators could not deliver")
+    auxiliary_frequency: float = param(1.0, "natural frequency of the auxiliary system "
+                                       "[rad/s]", 0.0, 1e3, open_low=True)
+    auxiliary_damping: float = param(1.0, "damping ratio of the auxiliary system", 0.0, 100.0,
+                                     open_low=True)
 
 
 @dataclass
@@ -194,6 +207,12 @@ class TrackingController(abc.ABC):
         self._aw_rbf = self._aw_active and self.options.anti_windup_rbf
         self._aw_adaptive_gain = self._aw_active and self.options.anti_windup_adaptive_gain
         self._aw_surface = self._aw_active and self.options.anti_windup_surface
+        self.auxiliary: AuxiliarySystem | None = None
+        if self.options.auxiliary_system:
+            self.auxiliary = AuxiliarySystem(dt, self.options.auxiliary_frequency,
+                                             self.options.auxiliary_damping, self.vector_shape)
+        # the deficit of each command is kept for the anti-windup and the auxiliary system
+        self._needs_deficit = self._aw_active or self.auxiliary is not None
         self._deficit: np.ndarray | None = None    # delta_a of the last command (world)
         self._last_rotation: tuple | None = None   # (cos psi, sin psi, tau_raw) of that step
         self._aw_frozen: np.ndarray | None = None  # this step: axes not to adapt
@@ -207,6 +226,8 @@ class TrackingController(abc.ABC):
         self.steps = 0
         self._deficit = self._last_rotation = None
         self._aw_frozen = self._aw_correction = None
+        if self.auxiliary is not None:
+            self.auxiliary.reset()
         self._reset()
 
     def feed_achieved(self, tau_achieved: np.ndarray) -> None:
@@ -223,7 +244,7 @@ class TrackingController(abc.ABC):
         if tau_achieved.shape != self.vector_shape:
             raise ValueError(f"tau_achieved must have shape {self.vector_shape}, "
                              f"got {tau_achieved.shape}")
-        if not self._aw_active or self._last_rotation is None:
+        if not self._needs_deficit or self._last_rotation is None:
             return
         self._deficit = self._world_deficit(tau_achieved)
 
@@ -282,11 +303,19 @@ class TrackingController(abc.ABC):
         e_dot = x2 - x_r_dot
         if self._aw_active:
             self._anti_windup_inputs()
-        a_nominal, surface, adapt_signal = self._virtual_control(e, e_dot)
-        f_hat = self._compensation(eta, nu, e, e_dot, adapt_signal)
+        aux = self.auxiliary
+        e_law, e_dot_law = e, e_dot
+        if aux is not None:
+            if self.steps:  # the deficit of the last command drove zeta over the last period
+                aux.advance(self._deficit if self._deficit is not None else 0.0)
+            e_law, e_dot_law = e - aux.zeta, e_dot - aux.zeta_dot
+        a_nominal, surface, adapt_signal = self._virtual_control(e_law, e_dot_law)
+        f_hat = self._compensation(eta, nu, e_law, e_dot_law, adapt_signal)
         a_cmd = a_nominal + x_r_ddot
         if f_hat is not None:
             a_cmd = a_cmd - f_hat
+        if aux is not None:
+            a_cmd = a_cmd + aux.feedback()
         # tau = M R^T (a_cmd - S(r) x2); S(r) x2 = [-r x2_y, r x2_x, 0]
         if single:
             ax, ay, apsi = a_cmd.tolist()
@@ -304,7 +333,7 @@ class TrackingController(abc.ABC):
             saturated = np.abs(tau_raw) > self._limits
         else:
             tau, saturated = tau_raw, self._none_saturated
-        if self._aw_active:
+        if self._needs_deficit:
             self._last_rotation = (c, s_, tau_raw)
             self._deficit = self._world_deficit(tau) if self._limited else None
         self.state = ControllerState(
