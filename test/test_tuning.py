@@ -84,6 +84,16 @@ def test_section_resolves_starts_space_and_limits(tmp_path):
     assert spec.command_limit == (10.0, 10.0, 5.0)  # the controller's saturation
 
 
+def test_a_law_block_gives_that_law_its_space(tmp_path):
+    section = {**QUICK, "nftsmc": {"parameters": ["nftsmc.D"], "ranges": {"nftsmc.D": [0.1, 0.4]}}}
+    path = _tune_file(tmp_path, section)
+    assert [d.name for d in load_tune(path).space] == ["afntsmc.alpha_r", "afntsmc.beta_r"]
+    (dim,) = load_tune(path, controller="nftsmc").space
+    assert (dim.name, dim.low, dim.high, dim.log) == ("nftsmc.D", 0.1, 0.4, False)
+    with pytest.raises(ParamError, match=r"usv_tune\.nftsmc\.parameter: unknown key"):
+        load_tune(_tune_file(tmp_path, {**QUICK, "nftsmc": {"parameter": ["nftsmc.D"]}}, "c.yaml"))
+
+
 @pytest.mark.parametrize("section, message", [
     ({"starts": 0}, "usv_tune.starts"),
     ({"parameters": ["ftfosmc.alpha_r"]}, "no parameter of afntsmc"),

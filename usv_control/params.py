@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
-__all__ = ["ParamError", "ParamSpec", "build", "flatten", "param", "specs_of"]
+__all__ = ["ParamError", "ParamSpec", "build", "flatten", "param", "specs_of", "take_prefix"]
 
 T = TypeVar("T")
 
@@ -181,3 +181,9 @@ def flatten(tree: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+def take_prefix(values: dict[str, Any], prefix: str) -> dict[str, Any]:
+    """Remove the dotted keys under ``prefix.`` from ``values``; return them without it."""
+    keys = [k for k in values if k.startswith(prefix + ".")]
+    return {k[len(prefix) + 1:]: values.pop(k) for k in keys}

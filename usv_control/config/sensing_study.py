@@ -23,10 +23,10 @@ from usv_control.config.nodes import (
     make_reference,
     observer_param_specs,
 )
-from usv_control.config.study import _check, _names, _take, open_study, study_section
+from usv_control.config.study import _check, _names, open_study, study_section
 from usv_control.control.controllers import CONTROLLER_NAMES
 from usv_control.estimation import ObserverParams
-from usv_control.params import ParamError, ParamSpec, build, param
+from usv_control.params import ParamError, ParamSpec, build, param, take_prefix
 from usv_sim.sensors import SENSOR_PRESETS, SensorMode, sensor_preset
 
 __all__ = ["NominalSettings", "load_sensing_study"]
@@ -105,13 +105,13 @@ def load_sensing_study(path: str | Path, quick: bool = False) -> SensingSpec:
     """
     path = Path(path)
     scenario, values, controllers, where = open_study(path)
-    raw_variants = _take(values, "controller_variants")
-    nominal = build(NominalSettings, _take(values, "nominal"), where=where + "nominal.")
-    noise = _named_levels(_take(values, "noise"), "noise",
+    raw_variants = take_prefix(values, "controller_variants")
+    nominal = build(NominalSettings, take_prefix(values, "nominal"), where=where + "nominal.")
+    noise = _named_levels(take_prefix(values, "noise"), "noise",
                           "[position sigma m, heading sigma rad]", where)
-    dropouts = _named_levels(_take(values, "dropouts"), "dropouts",
+    dropouts = _named_levels(take_prefix(values, "dropouts"), "dropouts",
                              "[fraction lost, outage length s]", where)
-    raw_quick = _take(values, "quick")
+    raw_quick = take_prefix(values, "quick")
     quick_controllers = raw_quick.pop("controllers", None)
     quick_seeds = raw_quick.pop("seeds", [1])
     seeds = _seeds(values.pop("seeds", [1, 2, 3]), where + "seeds")

@@ -30,7 +30,7 @@ from usv_control.config.scenario import ReferencePipeline, Scenario, load_scenar
 from usv_control.control.bounds import total_time_bound
 from usv_control.control.controllers import CONTROLLER_NAMES
 from usv_control.control.controllers.base import AntiWindup
-from usv_control.params import ParamError, ParamSpec, build, flatten, param
+from usv_control.params import ParamError, ParamSpec, build, flatten, param, take_prefix
 from usv_sim.parameters import PARAMETER_SETS
 
 __all__ = ["SECTION", "StudySettings", "load_fixed_time_study", "open_study", "study_section"]
@@ -120,12 +120,6 @@ def study_section(path: str | Path, section: str = SECTION) -> dict[str, Any]:
         raise ParamError(f"{path}: section {section} must be a mapping with only "
                          "ros__parameters")
     return flatten(block["ros__parameters"])
-
-
-def _take(values: dict[str, Any], prefix: str) -> dict[str, Any]:
-    """Remove and return the keys under ``prefix.`` (without the prefix)."""
-    keys = [k for k in values if k.startswith(prefix + ".")]
-    return {k[len(prefix) + 1:]: values.pop(k) for k in keys}
 
 
 def _check(specs: Mapping[str, ParamSpec], values: Mapping[str, Any], where: str
@@ -310,9 +304,9 @@ def load_fixed_time_study(path: str | Path, quick: bool = False) -> StudySpec:
     """
     path = Path(path)
     scenario, values, controllers, where = open_study(path)
-    raw_variants = _take(values, "variants")
-    raw_sweep = _take(values, "sweep")
-    raw_quick = _check(_QUICK_KEYS, _take(values, "quick"), f"{where}quick.")
+    raw_variants = take_prefix(values, "variants")
+    raw_sweep = take_prefix(values, "sweep")
+    raw_quick = _check(_QUICK_KEYS, take_prefix(values, "quick"), f"{where}quick.")
     settings = build(StudySettings, values, where=where)
     lo, hi = settings.position_error_m
     if lo > hi:

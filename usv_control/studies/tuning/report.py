@@ -199,11 +199,22 @@ def plot_front(trials: Sequence, chosen, path: Path, ratio_label: str) -> Path:
         ax.set_ylabel(labels[j])
         ax.set_xscale("log")
         ax.set_yscale("log")
+        _plain_log_ticks(ax)
         ax.grid(True, which="both", alpha=0.3)
     axes[0].legend(fontsize=8)
     fig.suptitle("tune: every trial's objectives (means over the search starts)")
     fig.savefig(path, dpi=110)
     return path
+
+
+def _plain_log_ticks(ax) -> None:
+    """Log axes labelled with plain numbers at the decades and 2, 5 between (no 2x10^1)."""
+    from matplotlib.ticker import LogLocator, NullFormatter, StrMethodFormatter
+
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(StrMethodFormatter("{x:g}"))
+        axis.set_minor_formatter(NullFormatter())
 
 
 def plot_held_out(held: Mapping[str, Sequence], path: Path, minimum: bool) -> Path:
@@ -225,6 +236,7 @@ def plot_held_out(held: Mapping[str, Sequence], path: Path, minimum: bool) -> Pa
     ax.set_xlabel("command roughness [1/s]")
     ax.set_ylabel("settling / minimum time" if minimum else "settling time [s]")
     ax.set_xscale("log")
+    _plain_log_ticks(ax)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
     fig.suptitle("held-out starts: settling against command roughness")

@@ -25,7 +25,7 @@ from usv_control.config.scenario import Scenario, load_scenario
 from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.controllers import CONTROLLER_NAMES, ControllerConfig
 from usv_control.control.trajectories import Reference
-from usv_control.params import ParamError, build, flatten, param
+from usv_control.params import ParamError, build, flatten, param, take_prefix
 from usv_control.studies.tuning.space import Dimension, default_parameters, search_space
 from usv_sim.actuators import CyberShip2ActuatorParams
 
@@ -38,7 +38,13 @@ SECTIONS = ("usv_tune", "tune")
 
 @dataclass(frozen=True)
 class TuneSettings:
-    """The keys of ``usv_tune`` (besides ``parameters``, ``ranges.*`` and ``quick.*``)."""
+    """The keys of ``usv_tune`` besides the search space and the quick settings.
+
+    The search space is ``parameters`` (dotted controller parameter names) and
+    ``ranges.<name>: [low, high]``, for whichever law is tuned, or per law in a block
+    ``<law>: {parameters: [...], ranges: {...}}``, which takes precedence; ``quick.*``
+    overrides any key below for ``--quick``.
+    """
 
     controller: str = param("rbf_ftfosmc", "law to tune (usv tune --controller overrides)")
     trials: int = param(100, "trials of the search (completed ones; --trials overrides)", 1,
@@ -188,10 +194,10 @@ def load_tune(path: str | Path, controller: str | None = None, quick: bool = Fal
     scenario = load_scenario(path)
     values = tune_section(path)
     where = f"{path}: usv_tune."
+    per_law = {kind: take_prefix(values, kind) for kind in CONTROLLER_NAMES}
     names = values.pop("parameters", None)
-    ranges = {k[len("ranges."):]: values.pop(k) for k in list(values) if k.startswith("ranges.")}
-    quick_values = {k[len("quick."):]: values.pop(k) for k in list(values)
-                    if k.startswith("quick.")}
+    ranges = take_prefix(values, "ranges")
+    quick_values = take_prefix(values, "quick")
     settings = build(TuneSettings, values, where=where)
     for key in quick_values:
         if key not in _QUICK:
@@ -215,12 +221,24 @@ def load_tune(path: str | Path, controller: str | None = None, quick: bool = Fal
         if lo > hi:
             raise ParamError(f"{where}{key}: [min, max] with min <= max, got [{lo}, {hi}]")
     base = scenario.controller(kind)
+    for law, block in per_law.items():
+        unknown = sorted(k for k in block if k != "parameters" and not k.startswith("ranges."))
+        if unknown:
+            raise ParamError(f"{where}{law}.{unknown[0]}: unknown key (a law's block holds "
+                             "parameters and ranges)")
+    own = per_law[kind]  # <law>.parameters, <law>.ranges.*: this law's space
+    if "parameters" in own or any(k.startswith("ranges.") for k in own):
+        names = own.get("parameters", names)
+        ranges = take_prefix(own, "ranges")
+        where_space = f"{where}{kind}."
+    else:
+        where_space = where
     if names is None:
         names = default_parameters(kind)
     elif isinstance(names, str) or not isinstance(names, (list, tuple)) or not names:
         raise ParamError(f"{where}parameters: expected a non-empty list of controller "
                          "parameter names")
-    space = search_space(kind, base, list(names), ranges, where)
+    space = search_space(kind, base, list(names), ranges, where_space)
     actuated = scenario.simulator_node.input_mode is InputMode.ACTUATORS
     allocator = scenario.allocator
     saturation = base.common.saturation
