@@ -149,6 +149,33 @@ def test_a_start_that_never_settles_is_ranked_by_its_last_error(tmp_path):
     assert score.ratio > 3.0 / 2.0  # after every start that settles within the run
 
 
+def test_a_sensed_start_runs_through_its_own_sensor_seed_and_noise(tmp_path):
+    import dataclasses
+
+    from usv_control.analysis.sensing import simulate_sensed
+    from usv_control.estimation import ObserverParams
+    from usv_sim.parameters import parameter_set
+    from usv_sim.sensors import sensor_preset
+
+    spec = load_tune(_tune_file(tmp_path, {**QUICK, "sensor": "lab_mocap", "starts": 3,
+                                           "sensor_noise_scale": [0.5, 2.0]}))
+    a, b = spec.search_starts[1:3]
+    assert a.sensor_seed != b.sensor_seed and 0.5 <= a.noise_scale <= 2.0
+    run = simulate_unit(Unit(vessel_of(spec), spec.base, a, None)).log
+    # the same loop built here from the preset, the start's seed and noise factor
+    mocap = sensor_preset("lab_mocap")
+    sensor = dataclasses.replace(mocap, seed=a.sensor_seed,
+                                 position_sigma_m=mocap.position_sigma_m * a.noise_scale,
+                                 heading_sigma_rad=mocap.heading_sigma_rad * a.noise_scale)
+    ref = simulate_sensed(spec.base, parameter_set("B_completed"), 1e-3, a.disturbance_scale,
+                          a.eta0, a.nu0, spec.reference, 3.0, 0.01, sensor,
+                          ObserverParams()).log
+    assert np.array_equal(run.eta, ref.eta) and np.array_equal(run.tau, ref.tau)
+    exact = simulate_unit(Unit(dataclasses.replace(vessel_of(spec), sensor=None,
+                                                   observer=None), spec.base, a, None)).log
+    assert np.abs(exact.tau - run.tau).max() > 1e-3  # the sensor really is in the loop
+
+
 def test_excess_over_a_command_limit_is_measured(tmp_path):
     # limits below the controller's own saturation: the command exceeds them
     spec = load_tune(_tune_file(tmp_path, {**QUICK, "command_limit": [1.0, 1.0, 0.5]}))
@@ -274,3 +301,17 @@ def test_killed_tune_resumes_and_writes_a_tuned_file(tmp_path):
                                "--duration", "1.0", "--no-plots"), cwd=ROOT,
                           capture_output=True, text=True, timeout=600)
     assert run_.returncode == 0, run_.stderr[-2000:]
+
+
+def test_the_scenario_sensor_is_read_and_checked(tmp_path):
+    sc = load_scenario(ROOT / "config" / "scenarios" / "vessel_mocap.yaml")
+    assert (sc.simulator_sensor.rate_hz, sc.simulator_sensor.mode.value) == (50.0, "pose")
+    assert sc.simulator_sensor.position_sigma_m == 0.001
+    spec = load_tune(ROOT / "config" / "scenarios" / "vessel_mocap.yaml", quick=True)
+    assert spec.sensor == sc.simulator_sensor and spec.observer is not None
+    doc = yaml.safe_load((ROOT / "config" / "scenarios" / "vessel_mocap.yaml").read_text())
+    doc["usv_simulator"]["ros__parameters"]["sensor"]["rate_hz"] = 5000.0
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(doc))
+    with pytest.raises(ParamError, match="sensor.rate_hz"):
+        load_scenario(bad)

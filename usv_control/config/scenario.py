@@ -20,6 +20,7 @@ import yaml
 from usv_control.config.nodes import (
     ACTUATOR_PREFIX,
     ROS_BUILTIN_PARAMETERS,
+    SENSOR_PREFIX,
     ControllerNodeConfig,
     SimulatorConfig,
     SimulatorNodeConfig,
@@ -27,6 +28,7 @@ from usv_control.config.nodes import (
     TrajectoryNodeConfig,
     actuators_from_values,
     allocator_settings,
+    sensor_from_values,
     simulator_param_specs,
     split_build,
     trajectory_param_specs,
@@ -35,6 +37,7 @@ from usv_control.control.controllers import CONTROLLER_NAMES, ControllerConfig, 
 from usv_control.control.controllers.base import AntiWindup
 from usv_control.params import ParamError, build, flatten, param, specs_of
 from usv_sim.actuators import CS2_ACTUATORS, CyberShip2ActuatorParams
+from usv_sim.sensors import SensorParams
 
 __all__ = ["ABLATIONS", "Ablation", "ExperimentConfig", "ReferencePipeline", "Scenario",
            "load_scenario"]
@@ -110,6 +113,10 @@ class Scenario:
     #: The simulator's actuator set (``usv_simulator: actuators.*``; used in its actuators
     #: input mode).
     simulator_actuators: CyberShip2ActuatorParams = CS2_ACTUATORS
+    #: The simulator's sensor model (``usv_simulator: sensor.*``; None unless
+    #: ``sensor.enabled``; the DDS simulator uses it in realtime mode, ``usv tune`` with
+    #: ``sensor: scenario``).
+    simulator_sensor: SensorParams | None = None
     #: ``(node settings, weights, actuator set)`` of the ``usv_allocator`` section, or None
     #: without one (see :func:`usv_control.config.nodes.allocator_settings`).
     allocator: tuple | None = None
@@ -170,7 +177,9 @@ def load_scenario(path: str | Path) -> Scenario:
     ctrl = _section(doc, "usv_controller", str(path))
     exp = _section(doc, "usv_experiment", str(path))
     simulator_actuators = actuators_from_values(sim, where + "usv_simulator.")
-    sim = {k: v for k, v in sim.items() if not k.startswith(ACTUATOR_PREFIX)}
+    simulator_sensor = sensor_from_values(sim, where + "usv_simulator.")
+    sim = {k: v for k, v in sim.items()
+           if not k.startswith(ACTUATOR_PREFIX) and not k.startswith(SENSOR_PREFIX)}
     simulator, simulator_node = split_build(
         sim, (SimulatorConfig, SimulatorNodeConfig), tuple(simulator_param_specs()[:1]),
         where + "usv_simulator.")
@@ -208,7 +217,8 @@ def load_scenario(path: str | Path) -> Scenario:
                         trajectory=trajectory, trajectory_node=trajectory_node,
                         controller_values=law, controller_node=node, experiment=experiment,
                         controllers=controllers, ablations=ablations, source=path,
-                        simulator_actuators=simulator_actuators, allocator=allocator,
+                        simulator_actuators=simulator_actuators,
+                        simulator_sensor=simulator_sensor, allocator=allocator,
                         anti_windup_variants=variants)
     # validate the controller section now, so a bad gain fails before any run starts
     controller_config(law, where=where + "usv_controller.")

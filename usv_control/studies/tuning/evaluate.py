@@ -36,12 +36,15 @@ from usv_control.analysis.actuated import ActuatorTrace, simulate_actuated
 from usv_control.analysis.batch import LogRecorder, simulate_batch
 from usv_control.analysis.metrics import settling_time
 from usv_control.analysis.runlog import RunLog
+from usv_control.analysis.sensing import simulate_sensed
 from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.controllers import ControllerConfig
 from usv_control.control.trajectories import Reference
+from usv_control.estimation import ObserverParams
 from usv_control.studies.tuning.spec import Start
 from usv_sim.actuators import CyberShip2ActuatorParams
 from usv_sim.parameters import parameter_set
+from usv_sim.sensors import SensorParams
 
 __all__ = ["Simulated", "StartScore", "Unit", "Vessel", "evaluate_start", "scaled_lags",
            "simulate_unit"]
@@ -63,6 +66,10 @@ class Vessel:
         allocator: Allocation weights (actuated).
         allocator_actuators: Actuators the allocator believes in (default ``actuators``).
         command_limit: Per axis [N, N, N m] (inf: none).
+        sensor: What the law is given of the state (None: the exact state; a body-wrench
+            vessel only): :func:`usv_control.analysis.sensing.simulate_sensed`, the sensor's
+            noise scaled and seeded per start.
+        observer: The EKF between the sensor and the law (None: the raw measurements).
     """
 
     plant_set: str
@@ -77,6 +84,8 @@ class Vessel:
     allocator: AllocatorConfig | None = None
     allocator_actuators: CyberShip2ActuatorParams | None = None
     command_limit: tuple[float, float, float] = (math.inf, math.inf, math.inf)
+    sensor: SensorParams | None = None
+    observer: ObserverParams | None = None
 
 
 @dataclass(frozen=True)
@@ -174,13 +183,25 @@ def simulate_unit(unit: Unit) -> Simulated:
         # the allocator's commands are within the actuators' limits by construction
         return Simulated(log, trace, trace.commands, span, trace.applied, 0.0,
                          info["diverged_at_s"] is not None)
-    steps = int(round(v.duration_s / v.control_period_s))
-    recorder = LogRecorder(steps + 1)
-    result = simulate_batch(unit.controller, parameter_set(v.plant_set), v.step_s,
-                            s.disturbance_scale, np.asarray(s.eta0, float),
-                            np.asarray(s.nu0, float), v.reference, v.duration_s,
-                            v.control_period_s, [recorder], None, unit.label)
-    log = recorder.log(unit.label)
+    if v.sensor is not None:
+        sensor = dataclasses.replace(v.sensor, seed=s.sensor_seed,
+                                     position_sigma_m=v.sensor.position_sigma_m * s.noise_scale,
+                                     heading_sigma_rad=min(math.pi, v.sensor.heading_sigma_rad
+                                                           * s.noise_scale))
+        sensed = simulate_sensed(unit.controller, parameter_set(v.plant_set), v.step_s,
+                                 s.disturbance_scale, s.eta0, s.nu0, v.reference, v.duration_s,
+                                 v.control_period_s, sensor, v.observer, name=unit.label)
+        log = sensed.log
+        diverged = sensed.info.get("diverged_at_s") is not None
+    else:
+        steps = int(round(v.duration_s / v.control_period_s))
+        recorder = LogRecorder(steps + 1)
+        result = simulate_batch(unit.controller, parameter_set(v.plant_set), v.step_s,
+                                s.disturbance_scale, np.asarray(s.eta0, float),
+                                np.asarray(s.nu0, float), v.reference, v.duration_s,
+                                v.control_period_s, [recorder], None, unit.label)
+        log = recorder.log(unit.label)
+        diverged = result.diverged_at_s is not None and bool(np.isfinite(result.diverged_at_s))
     limit = np.asarray(v.command_limit, dtype=float)
     limited = np.isfinite(limit)
     excess = 0.0
@@ -188,8 +209,7 @@ def simulate_unit(unit: Unit) -> Simulated:
         over = np.abs(log.tau[:, limited]) / limit[limited] - 1.0
         excess = max(0.0, float(np.nanmax(over)))
     return Simulated(log, None, log.tau, np.where(limited, 2.0 * limit, 1.0), log.tau, excess,
-                     result.diverged_at_s is not None
-                     and bool(np.isfinite(result.diverged_at_s)))
+                     diverged)
 
 
 def evaluate_start(unit: Unit) -> StartScore:

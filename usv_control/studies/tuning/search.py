@@ -129,7 +129,8 @@ def vessel_of(spec: TuneSpec) -> Vessel:
     st = spec.settings
     return Vessel(sim.parameter_set, sim.step_s, spec.reference, spec.control_period_s,
                   st.duration_s, st.hold_s, st.position_band_m, st.heading_band_rad,
-                  spec.actuators, spec.allocator, spec.allocator_actuators, spec.command_limit)
+                  spec.actuators, spec.allocator, spec.allocator_actuators, spec.command_limit,
+                  spec.sensor, spec.observer)
 
 
 def score_config(spec: TuneSpec, values: Mapping[str, Any], starts: Sequence[Start],
@@ -231,7 +232,7 @@ def run_search(study, space: Sequence[Dimension], trials: int,
     import optuna
 
     if not study.get_trials(deepcopy=False):
-        study.enqueue_trial({d.name: d.initial for d in space},
+        study.enqueue_trial({d.name: d.clipped(d.initial) for d in space},
                             user_attrs={"origin": "starting values"})
     done0 = len(completed(study))
     if done0 >= trials:

@@ -63,6 +63,13 @@ class Dimension:
     choices: tuple[Any, ...] = ()
     initial: Any = None
 
+    def clipped(self, value: Any) -> Any:
+        """``value`` within the search range (categorical values as they are)."""
+        if self.kind == "categorical":
+            return value
+        out = min(max(float(value), self.low), self.high)
+        return int(out) if self.kind == "int" else out
+
     def describe(self) -> str:
         """``name in [low, high] (log)`` or ``name in {a, b}``."""
         if self.kind == "categorical":

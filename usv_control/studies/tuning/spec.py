@@ -25,9 +25,11 @@ from usv_control.config.scenario import Scenario, load_scenario
 from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.controllers import CONTROLLER_NAMES, ControllerConfig
 from usv_control.control.trajectories import Reference
+from usv_control.estimation import ObserverParams
 from usv_control.params import ParamError, build, flatten, param, take_prefix
 from usv_control.studies.tuning.space import Dimension, default_parameters, search_space
 from usv_sim.actuators import CyberShip2ActuatorParams
+from usv_sim.sensors import SENSOR_PRESETS, SensorMode, SensorParams
 
 __all__ = ["SECTIONS", "Start", "TuneSettings", "TuneSpec", "load_tune", "own_start",
            "sample_starts", "tune_section"]
@@ -77,6 +79,15 @@ class TuneSettings:
     actuator_lag_scale: tuple[float, float] = param(
         (1.0, 1.0), "[min, max] of the log-uniform factor on the actuators' time constants "
         "(actuated scenarios)", 0.0, 100.0, open_low=True)
+    sensor: str = param("none", "what every run measures through (body-wrench scenarios): none "
+                        "(the exact state), scenario (usv_simulator sensor.*) or a preset "
+                        "(lab_mocap, rtk_gnss: docs/sensing.md)")
+    sensor_rate_hz: float = param(0.0, "the sensor's rate [Hz] (0: the preset's)", 0.0, 1000.0)
+    sensor_noise_scale: tuple[float, float] = param(
+        (1.0, 1.0), "[min, max] of the log-uniform factor on the preset's noise", 0.0, 100.0,
+        open_low=True)
+    observer: bool = param(True, "the EKF observer between the sensor and the law (a pose-only "
+                           "sensor needs it)")
     command_limit: tuple[float, float, float] = param(
         (0.0, 0.0, 0.0), "|X| N, |Y| N, |N| N m a command may not exceed (0: the "
         "controller's saturation on that axis, none if that is 0 too)", 0.0, 1e6)
@@ -101,6 +112,8 @@ class Start:
         distance_m: Planar distance from ``x_r(0)`` [m].
         disturbance_scale: Factor on the eq. 48 disturbance.
         lag_scale: Factor on the actuators' time constants.
+        noise_scale: Factor on the sensor's noise.
+        sensor_seed: Seed of the sensor's noise, jitter and dropout streams.
     """
 
     index: int
@@ -109,6 +122,8 @@ class Start:
     distance_m: float
     disturbance_scale: float
     lag_scale: float
+    noise_scale: float = 1.0
+    sensor_seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -129,6 +144,8 @@ class TuneSpec:
         allocator: Allocation weights of an actuated scenario.
         allocator_actuators: The actuators the allocator believes in.
         command_limit: Per axis [N, N, N m], inf where unlimited.
+        sensor: The sensor every run measures through (None: the exact state).
+        observer: The EKF's tuning (None: the raw measurements).
         search_starts: The starts of every trial: the scenario's own start (its
             ``usv_simulator`` pose, velocity and disturbance), then ``starts - 1`` sampled.
         held_out_starts: The starts of the held-out check.
@@ -150,6 +167,8 @@ class TuneSpec:
     command_limit: tuple[float, float, float]
     search_starts: tuple[Start, ...]
     held_out_starts: tuple[Start, ...]
+    sensor: SensorParams | None = None
+    observer: ObserverParams | None = None
     quick: bool = False
 
     def controller(self, values: Mapping[str, Any]) -> ControllerConfig:
@@ -216,7 +235,8 @@ def load_tune(path: str | Path, controller: str | None = None, quick: bool = Fal
                          + ", ".join(CONTROLLER_NAMES))
     if settings.hold_s >= settings.duration_s:
         raise ParamError(f"{where}hold_s: must be below duration_s ({settings.duration_s:g} s)")
-    for key in ("position_error_m", "disturbance_scale", "actuator_lag_scale"):
+    for key in ("position_error_m", "disturbance_scale", "actuator_lag_scale",
+                "sensor_noise_scale"):
         lo, hi = getattr(settings, key)
         if lo > hi:
             raise ParamError(f"{where}{key}: [min, max] with min <= max, got [{lo}, {hi}]")
@@ -245,6 +265,7 @@ def load_tune(path: str | Path, controller: str | None = None, quick: bool = Fal
     limit = tuple(c if c > 0.0 else (s if s > 0.0 else math.inf)
                   for c, s in zip(settings.command_limit, saturation))
     x_r0 = make_reference(scenario.trajectory).sample(0.0).x_r
+    sensor, observer = _sensing(settings, scenario, actuated, where)
     return TuneSpec(
         name=f"{path.stem}_{kind}", source=path, scenario=scenario, settings=settings,
         kind=kind, base=base, space=space, reference=make_reference(scenario.trajectory),
@@ -258,7 +279,34 @@ def load_tune(path: str | Path, controller: str | None = None, quick: bool = Fal
                                       first_index=1)),
         held_out_starts=sample_starts(settings, settings.held_out_starts,
                                       settings.held_out_seed, x_r0),
-        quick=quick)
+        sensor=sensor, observer=observer, quick=quick)
+
+
+def _sensing(settings: TuneSettings, scenario: Scenario, actuated: bool, where: str
+             ) -> tuple[SensorParams | None, ObserverParams | None]:
+    """The sensor and observer of every run (``(None, None)``: the exact state)."""
+    name = settings.sensor
+    if name == "none":
+        return None, None
+    if name == "scenario":
+        sensor = scenario.simulator_sensor
+        if sensor is None:
+            raise ParamError(f"{where}sensor: scenario, but the file's usv_simulator has no "
+                             "sensor.enabled: true")
+    elif name in SENSOR_PRESETS:
+        sensor = SENSOR_PRESETS[name]
+    else:
+        raise ParamError(f"{where}sensor: {name!r} is not one of none, scenario, "
+                         + ", ".join(SENSOR_PRESETS))
+    if actuated:
+        raise ParamError(f"{where}sensor: the sensed closed loop drives a body wrench; this "
+                         "scenario drives the actuators (usv_simulator input_mode)")
+    if settings.sensor_rate_hz:
+        sensor = dataclasses.replace(sensor, rate_hz=settings.sensor_rate_hz)
+    if not settings.observer and sensor.mode is not SensorMode.ODOMETRY:
+        raise ParamError(f"{where}observer: the {name} sensor measures the pose "
+                         "only; the law needs the observer's velocity")
+    return sensor, (ObserverParams() if settings.observer else None)
 
 
 def own_start(scenario: Scenario, settings: TuneSettings) -> Start:
@@ -282,12 +330,13 @@ def sample_starts(settings: TuneSettings, count: int, seed: int, x_r0: np.ndarra
     """``count`` seeded starts around ``x_r0`` (world NED) with their conditions.
 
     Planar distance log-uniform in ``position_error_m``, direction uniform, heading error and
-    body velocity uniform within their half-widths, disturbance scale uniform and actuator lag
-    factor log-uniform within their ranges. One generator per seed, one row of uniforms per
-    start: start ``i`` of a seed is the same whatever ``count`` is.
+    body velocity uniform within their half-widths, disturbance scale uniform, actuator lag
+    and sensor noise factors log-uniform within their ranges, and a sensor seed of its own.
+    One generator per seed, one row of uniforms per start: start ``i`` of a seed is the same
+    whatever ``count`` is.
     """
     rng = np.random.default_rng(seed)
-    u = rng.random((count, 8))
+    u = rng.random((count, 9))
     lo, hi = settings.position_error_m
     d = lo * (hi / lo) ** u[:, 0]
     direction = 2.0 * math.pi * u[:, 1]
@@ -297,10 +346,13 @@ def sample_starts(settings: TuneSettings, count: int, seed: int, x_r0: np.ndarra
     scale = s_lo + (s_hi - s_lo) * u[:, 6]
     l_lo, l_hi = settings.actuator_lag_scale
     lag = l_lo * (l_hi / l_lo) ** u[:, 7]
+    n_lo, n_hi = settings.sensor_noise_scale
+    noise = n_lo * (n_hi / n_lo) ** u[:, 8]
     x = np.asarray(x_r0, dtype=float)
     return tuple(
         Start(first_index + i, (float(x[0] + d[i] * math.cos(direction[i])),
                   float(x[1] + d[i] * math.sin(direction[i])), float(x[2] + dpsi[i])),
               (float(nu0[i, 0]), float(nu0[i, 1]), float(nu0[i, 2])), float(d[i]),
-              float(scale[i]), float(lag[i]))
+              float(scale[i]), float(lag[i]), float(noise[i]),
+              int(seed % 2**20) * 1000 + first_index + i)
         for i in range(count))
