@@ -35,6 +35,9 @@ from usv_control.config.scenario import load_scenario  # noqa: E402
 from usv_control.control.controllers import controller_config, make_controller  # noqa: E402
 from usv_control.control.trajectories import Circle  # noqa: E402
 
+#: The paper's law (config/scenarios/paper.yaml): the step costs measured since the start.
+PAPER_LAW = dict(load_scenario(ROOT / "config" / "scenarios" / "paper.yaml").controller_values)
+
 DT = 1e-3
 REF = Circle()
 
@@ -60,10 +63,10 @@ def _time_steps(controller, n: int, t0: float = 0.0) -> list[float]:
 
 
 def bench_controllers(n: int) -> dict:
-    """Median/p99 step time of every controller with default (bounded) operators."""
+    """Median/p99 step time of every controller (the paper's settings, bounded operators)."""
     result = {}
     for kind in ("rbf_ftfosmc", "ftfosmc", "afntsmc", "nftsmc"):
-        c = make_controller(controller_config({"controller": kind}), DT)
+        c = make_controller(controller_config({**PAPER_LAW, "controller": kind}), DT)
         _time_steps(c, 2000)
         result[kind] = _percentiles(_time_steps(c, n))
     return result
@@ -92,7 +95,8 @@ def bench_history(histories_s: tuple[int, ...], n: int) -> dict:
     for memory in ("bounded", "full"):
         rows = {}
         for seconds in histories_s:
-            c = make_controller(controller_config({"ftfosmc_options.memory": memory}), DT)
+            c = make_controller(controller_config({**PAPER_LAW,
+                                                   "ftfosmc_options.memory": memory}), DT)
             steps = int(seconds / DT)
             if memory == "full" or hasattr(c._op_e, "_prefill"):
                 _prefill(c, steps)

@@ -6,10 +6,10 @@ import dataclasses
 
 import numpy as np
 import pytest
+from paper_config import paper_common, paper_config
 
 from usv_control.control.controllers import ControllerConfig, make_controller
 from usv_control.control.controllers.base import AntiWindup, CommonOptions
-from usv_control.control.rbf import RbfConfig
 from usv_control.control.trajectories import Circle
 from usv_sim.parameters import parameter_set
 from usv_sim.simulation import VesselSimulation
@@ -19,8 +19,9 @@ LIMITS = (2.0, 2.0, 1.5)  # the paper scenario's saturation ablation: yaw satura
 
 
 def _config(kind: str, mode: str, saturation=LIMITS, weight_max: float = 5.0) -> ControllerConfig:
-    common = CommonOptions(saturation=saturation, anti_windup=AntiWindup(mode))
-    return ControllerConfig(kind=kind, common=common, rbf=RbfConfig(weight_max=weight_max))
+    """The paper's law (Table 3, RBF gain 20) with a saturation and an anti-windup mode."""
+    return paper_config(kind, {"saturation": list(saturation), "anti_windup": mode,
+                               "rbf.weight_max": weight_max})
 
 
 def _run(config: ControllerConfig, seconds: float, achieved=None, batch: int | None = None):
@@ -103,7 +104,7 @@ def _open_loop(common: CommonOptions, kind: str, steps: int = 300):
     same inputs go to every law of a comparison, so what each memory holds differs only by
     what its anti-windup did. Returns ``(surfaces, weights, k_hats)`` per step.
     """
-    law = make_controller(ControllerConfig(kind=kind, common=common), DT)
+    law = make_controller(dataclasses.replace(paper_config(kind), common=common), DT)
     ref = Circle()
     surfaces, weights, gains = [], [], []
     for k in range(steps):
@@ -119,7 +120,7 @@ def _open_loop(common: CommonOptions, kind: str, steps: int = 300):
 
 
 def _scoped(mode: str, **scope) -> CommonOptions:
-    return CommonOptions(saturation=(0.2, 0.2, 0.2), anti_windup=AntiWindup(mode), **scope)
+    return paper_common(saturation=(0.2, 0.2, 0.2), anti_windup=AntiWindup(mode), **scope)
 
 
 @pytest.mark.parametrize("mode", ["freeze", "back_calculation"])

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
+from paper_config import paper_common, paper_config
 
 from usv_control.control.auxiliary import AuxiliarySystem
-from usv_control.control.controllers import ControllerConfig, make_controller
+from usv_control.control.controllers import make_controller
 from usv_control.control.controllers.base import CommonOptions, Compensation
 from usv_control.control.trajectories import Circle
 from usv_sim.parameters import parameter_set
@@ -41,7 +43,7 @@ def test_filter_steps_the_second_order_system_exactly(damping):
 
 def _run(common: CommonOptions, kind: str = "ftfosmc", seconds: float = 20.0):
     """Closed loop on the calm paper plant from an offset start; errors, zeta, commands."""
-    law = make_controller(ControllerConfig(kind=kind, common=common), DT)
+    law = make_controller(dataclasses.replace(paper_config(kind), common=common), DT)
     sim = VesselSimulation(parameter_set("B_completed"), 1e-3, 0.0,
                            np.array([-0.5, 0.4, 0.3]), np.zeros(3))
     ref = Circle()
@@ -60,11 +62,12 @@ def _run(common: CommonOptions, kind: str = "ftfosmc", seconds: float = 20.0):
 def test_the_law_sees_its_unsaturated_loop():
     """With the exact model (no disturbance), e - zeta of a saturated run is the error of the
     unsaturated run: what the actuators could not deliver went into zeta alone."""
-    free, _, tau_free = _run(CommonOptions(compensation=Compensation.MODEL))
+    free, _, tau_free = _run(paper_common(compensation=Compensation.MODEL))
     limits = (3.0, 3.0, 0.5)
-    sat, zeta, tau = _run(CommonOptions(compensation=Compensation.MODEL, saturation=limits,
-                                        auxiliary_system=True))
-    plain, _, _ = _run(CommonOptions(compensation=Compensation.MODEL, saturation=limits))
+    sat, zeta, tau = _run(paper_common(compensation=Compensation.MODEL, saturation=limits,
+                                       auxiliary_system=True, auxiliary_frequency=1.0,
+                                       auxiliary_damping=1.0))
+    plain, _, _ = _run(paper_common(compensation=Compensation.MODEL, saturation=limits))
     at_limit = (np.abs(tau) >= np.array(limits) - 1e-12).mean(axis=0)
     assert np.all(at_limit > 0.04)                 # every axis saturated for a while
     assert np.abs(tau_free).max(axis=0).min() > 5.0  # the free run needs far more
@@ -79,19 +82,19 @@ def test_the_law_sees_its_unsaturated_loop():
 
 @pytest.mark.parametrize("kind", ["rbf_ftfosmc", "afntsmc", "nftsmc"])
 def test_bit_identical_when_nothing_saturates(kind):
-    _, _, ref = _run(CommonOptions(), kind, 3.0)
-    _, _, aux = _run(CommonOptions(saturation=(1e3, 1e3, 1e3), auxiliary_system=True), kind,
+    _, _, ref = _run(paper_common(), kind, 3.0)
+    _, _, aux = _run(paper_common(saturation=(1e3, 1e3, 1e3), auxiliary_system=True), kind,
                      3.0)
     assert np.array_equal(ref, aux)
 
 
 def test_a_batch_row_is_its_single_run():
-    common = CommonOptions(saturation=(3.0, 3.0, 0.5), auxiliary_system=True)
+    common = paper_common(saturation=(3.0, 3.0, 0.5), auxiliary_system=True)
     starts = np.array([[-0.5, 0.4, 0.3], [1.0, -0.8, -0.4]])
     ref = Circle()
 
     def loop(batch):
-        law = make_controller(ControllerConfig(kind="rbf_ftfosmc", common=common), DT,
+        law = make_controller(dataclasses.replace(paper_config(), common=common), DT,
                               batch=batch)
         eta0 = starts if batch else starts[1]
         sim = VesselSimulation(parameter_set("B_completed"), 1e-3, 1.0, eta0.copy(),

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from paper_config import paper_common
 
 from usv_control.analysis.metrics import compute_metrics
 from usv_control.apps.experiment import plan_runs, reference_for, simulate
@@ -144,8 +145,8 @@ def test_hand_computation_of_one_simple_state():
     # NFTSMC adds -D sat(s/h) = -0.2: tau_X = 25.8 * (-1.011526) = -26.0974 N.
     zero = np.zeros(3)
     xr = np.array([-0.5, 0.0, 0.0])
-    afn = Afntsmc(1e-3).step(0.0, zero, zero, xr, zero, zero)
-    nft = Nftsmc(1e-3).step(0.0, zero, zero, xr, zero, zero)
+    afn = Afntsmc(1e-3, common=paper_common()).step(0.0, zero, zero, xr, zero, zero)
+    nft = Nftsmc(1e-3, common=paper_common()).step(0.0, zero, zero, xr, zero, zero)
     assert afn == pytest.approx([-20.9374, 0.0, 0.0], abs=1e-4)
     assert nft == pytest.approx([-26.0974, 0.0, 0.0], abs=1e-4)
 
@@ -181,7 +182,7 @@ def test_nftsmc_distinct_gains_equal_hand_computation():
     law = {**DISTINCT, "width": 0.25}
     s_target = np.array([0.1, -0.4, 0.05])
     xrd = reference_with_surface(ETA1, NU1, XR1, s_target, law)
-    c = Nftsmc(1e-3, g)
+    c = Nftsmc(1e-3, g, paper_common())
     tau = c.step(0.0, ETA1.copy(), NU1.copy(), XR1, xrd, XRDD1)
     assert tau == pytest.approx(expected(ETA1, NU1, XR1, xrd, XRDD1, law, 0.9)[0],
                                 rel=1e-12, abs=1e-12)
@@ -212,7 +213,7 @@ def test_afntsmc_adaptive_gain_leakage_and_bound_equal_hand_computation():
                      gamma_k=200.0, sigma_k=4.0, k_max=1.5, boundary_layer=0.05)
     law = {**DISTINCT, "width": 0.05}
     dt = 0.01
-    c = Afntsmc(dt, g)
+    c = Afntsmc(dt, g, paper_common())
     xrd1 = reference_with_surface(ETA1, NU1, XR1, np.array([0.3, -0.45, 0.02]), law)
     tau1 = c.step(0.0, ETA1.copy(), NU1.copy(), XR1, xrd1, XRDD1)
     tau1_hand, s1, _ = expected(ETA1, NU1, XR1, xrd1, XRDD1, law, np.zeros(3))

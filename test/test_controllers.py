@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from paper_config import paper_common, paper_config
 
 from usv_control.control.controllers import (
     Afntsmc,
@@ -22,7 +23,7 @@ REF = Circle()
 
 
 def first_command(**values):
-    c = make_controller(controller_config({"controller": "ftfosmc", **values}), DT)
+    c = make_controller(paper_config("ftfosmc", values), DT)
     r = REF.sample(0.0)
     return c.step(0.0, np.zeros(3), np.zeros(3), r.x_r, r.x_r_dot, r.x_r_ddot)
 
@@ -93,8 +94,7 @@ def test_inversion_gives_commanded_world_acceleration(kind):
     test_baselines.py).
     """
     plant = CyberShip2()  # the default plant, set B_completed
-    c = make_controller(controller_config({"controller": kind,
-                                           "nominal_model": "B_completed"}), DT)
+    c = make_controller(paper_config(kind, {"nominal_model": "B_completed"}), DT)
     rng = np.random.default_rng(3)
     worst = 0.0
     for k in range(50):
@@ -115,8 +115,7 @@ def test_inversion_gives_commanded_world_acceleration(kind):
 
 def test_model_compensation_cancels_known_dynamics():
     plant = CyberShip2()
-    c = make_controller(controller_config({"controller": "ftfosmc",
-                                           "compensation": "model"}), DT)
+    c = make_controller(paper_config("ftfosmc", {"compensation": "model"}), DT)
     eta, nu = np.array([1.0, -2.0, 0.4]), np.array([0.3, -0.1, 0.2])
     r = REF.sample(3.0)
     c.step(0.0, eta, nu, r.x_r, r.x_r_dot, r.x_r_ddot)
@@ -125,8 +124,8 @@ def test_model_compensation_cancels_known_dynamics():
 
 
 def test_saturation_limits_every_axis():
-    config = controller_config({"controller": "ftfosmc", "saturation": [2.0, 2.0, 1.5],
-                                "ftfosmc_options.initialisation": "rl"})
+    config = paper_config("ftfosmc", {"saturation": [2.0, 2.0, 1.5],
+                                      "ftfosmc_options.initialisation": "rl"})
     c = make_controller(config, DT)
     r = REF.sample(0.0)
     tau = c.step(0.0, np.zeros(3), np.zeros(3), r.x_r, r.x_r_dot, r.x_r_ddot)
@@ -136,7 +135,7 @@ def test_saturation_limits_every_axis():
 
 
 def test_reset_reproduces_a_fresh_controller():
-    c = make_controller(controller_config({}), DT)
+    c = make_controller(paper_config(), DT)
     def run():
         out = []
         eta = np.array([0.02, -0.01, 0.05])
@@ -151,7 +150,7 @@ def test_reset_reproduces_a_fresh_controller():
 
 
 def test_rbf_ftfosmc_tracks_and_rejects_the_disturbance():
-    c, err, tau = closed_loop(controller_config({}), 20.0)
+    c, err, tau = closed_loop(paper_config(), 20.0)
     planar = np.linalg.norm(err[:, :2], axis=1)
     outside = np.nonzero(planar > 0.01)[0]
     settle = (outside[-1] + 1) * DT
@@ -162,23 +161,23 @@ def test_rbf_ftfosmc_tracks_and_rejects_the_disturbance():
 
 
 def test_without_estimator_the_heading_disturbance_is_not_rejected():
-    _, err_rbf, _ = closed_loop(controller_config({}), 20.0)
-    _, err_plain, _ = closed_loop(controller_config({"controller": "ftfosmc"}), 20.0)
+    _, err_rbf, _ = closed_loop(paper_config(), 20.0)
+    _, err_plain, _ = closed_loop(paper_config("ftfosmc"), 20.0)
     assert np.abs(err_plain[-2000:, 2]).max() > 0.01
     assert np.abs(err_rbf[-2000:, 2]).max() < 0.1 * np.abs(err_plain[-2000:, 2]).max()
     # without any disturbance, the plain controller tracks too
-    _, err_clean, _ = closed_loop(controller_config({"controller": "ftfosmc"}), 20.0, 0.0)
+    _, err_clean, _ = closed_loop(paper_config("ftfosmc"), 20.0, 0.0)
     assert np.abs(err_clean[-2000:, 2]).max() < 0.01
 
 
 def test_bounded_and_full_memory_controllers_agree():
-    bounded, _, tau_b = closed_loop(controller_config({}), 3.0)
-    full, _, tau_f = closed_loop(controller_config({"ftfosmc_options.memory": "full"}), 3.0)
+    bounded, _, tau_b = closed_loop(paper_config(), 3.0)
+    full, _, tau_f = closed_loop(paper_config(values={"ftfosmc_options.memory": "full"}), 3.0)
     assert np.abs(tau_b - tau_f).max() < 1e-6 * np.abs(tau_f).max()
 
 
 def test_afntsmc_gain_adapts_monotonically_within_bound():
-    c = Afntsmc(DT, AfntsmcGains(gamma_k=50.0, k_max=0.5))
+    c = Afntsmc(DT, AfntsmcGains(gamma_k=50.0, k_max=0.5), paper_common())
     gains = []
     for k in range(2000):
         r = REF.sample(k * DT)
@@ -226,7 +225,7 @@ def test_config_refuses_unknown_and_out_of_range_values():
 @pytest.mark.parametrize(("reading", "order"), [("R1", -0.7), ("R2", -1.7)])
 def test_eq44_weight_law_uses_the_controllers_fractional_order(reading, order):
     """The literal weight law integrates with D^{d-2}: d = 1.3 (R1) or 0.3 (R2)."""
-    c = make_controller(controller_config({"ftfosmc_options.reading": reading,
-                                           "rbf.law": "fractional_eq44"}), DT)
+    c = make_controller(paper_config(values={"ftfosmc_options.reading": reading,
+                                             "rbf.law": "fractional_eq44"}), DT)
     assert c.estimator is not None
     assert c.estimator.fractional_order == pytest.approx(order)

@@ -52,6 +52,7 @@ def _params_file(tmp_path: Path) -> Path:
     doc = {
         "usv_simulator": {"ros__parameters": {
             "mode": "realtime", "odom_rate_hz": 100.0, "step_s": 0.001, "watchdog_s": 0.5,
+            "disturbance_scale": 0.45, "initial_pose_ned": [0.0, 0.0, 0.75 * math.pi],
             "sensor": _lab_sensor()}},
         "usv_observer": {"ros__parameters": {"publish_rate_hz": 100.0,
                                              "diagnostics_period_s": 0.2}},

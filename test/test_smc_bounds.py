@@ -12,6 +12,7 @@ from usv_control.control.bounds import (
     total_time_bound,
 )
 from usv_control.control.controllers import FtfosmcGains
+from usv_control.control.controllers.ftfosmc import TABLE_3
 from usv_control.control.smc import PatchedPower, sat, sig, switching_exponent
 
 LAMBDA1 = PatchedPower(5 / 3, 3 / 5, 0.1)  # xi_1 = m1^{sign(|e|-1)}
@@ -59,7 +60,8 @@ def test_switching_exponent_and_helpers():
 
 
 def test_fixed_time_bounds_with_table3():
-    gains = FtfosmcGains()
+    gains = TABLE_3
+    assert (gains.alpha_s, gains.beta_s, gains.alpha_r, gains.beta_r) == (0.2, 0.2, 2.3, 2.3)
     assert reaching_time_bound(gains) == pytest.approx(0.7466 + 2.1132, abs=2e-4)
     t1, t2 = sliding_time_bound(gains)
     assert t1 == pytest.approx(5.1986, abs=1e-4)
@@ -75,4 +77,4 @@ def test_fixed_time_bounds_with_table3():
 
 def test_bounds_depend_on_gains():
     faster = FtfosmcGains(alpha_r=4.6, beta_r=4.6)
-    assert reaching_time_bound(faster) == pytest.approx(reaching_time_bound(FtfosmcGains()) / 2)
+    assert reaching_time_bound(faster) == pytest.approx(reaching_time_bound(TABLE_3) / 2)

@@ -28,6 +28,7 @@ usv_controller:
     nominal_model: B_completed
     compensation: none                # for ftfosmc / afntsmc / nftsmc; rbf_ftfosmc always uses the RBF
     saturation: [0.0, 0.0, 0.0]       # 0 = unlimited
+    auxiliary_system: false           # the paper: the law sees the whole error
     ftfosmc:                          # Table 3
       alpha_s: 0.2
       beta_s: 0.2
@@ -46,6 +47,7 @@ usv_controller:
       boundary_layer: 0.0
       memory: bounded
       adapt_signal: sigma
+      reaching_filter_hz: 0.0         # the paper: no filter on the reaching term
     rbf:                              # 8 nodes, centres in [-1.5, 1.5], b = 3 (paper §4)
       nodes: 8
       center_min: -1.5

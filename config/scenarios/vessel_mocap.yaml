@@ -63,8 +63,8 @@ usv_tune:
     held_out_starts: 40
     duration_s: 20.0
     hold_s: 5.0
-    position_error_m: [0.02, 0.3]
-    heading_error_rad: 0.1
+    position_error_m: [0.02, 0.5]
+    heading_error_rad: 3.0            # any heading: a boat is switched on pointing anywhere
     body_velocity_max: [0.02, 0.02, 0.02]
     disturbance_scale: [0.0, 0.45]
     sensor: scenario                  # the usv_simulator sensor above

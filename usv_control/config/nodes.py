@@ -117,7 +117,7 @@ class Trigger(enum.Enum):
 class ControllerNodeConfig:
     """Settings of the controller node that are not gains (section ``usv_controller``)."""
 
-    rate_hz: float = param(1000.0, "control rate [Hz]; the control period is 1/rate_hz",
+    rate_hz: float = param(100.0, "control rate [Hz]; the control period is 1/rate_hz",
                            0.1, 10000.0)
     trigger: Trigger = param(Trigger.TIMER, "timer (fixed rate) or odometry (lockstep)")
     input_timeout_s: float = param(0.5, "zero thrust after this long without a valid state "

@@ -40,7 +40,10 @@ class WeightLaw(enum.Enum):
 
 @dataclass(frozen=True)
 class RbfConfig:
-    """RBF network settings (defaults: the paper's 8 nodes, centres in [-1.5, 1.5], b = 3).
+    """RBF network settings.
+
+    Defaults: the paper's 8 nodes, centres in [-1.5, 1.5], ``b = 3``; the gain of a real
+    vessel's working settings, 0.401, where the paper has 20.
 
     Attributes:
         nodes: Hidden nodes per axis.
@@ -59,7 +62,8 @@ class RbfConfig:
     center_max: float = param(1.5, "highest centre, both inputs")
     width: float = param(3.0, "Gaussian width b", 0.0, 100.0, open_low=True)
     two_b_squared: bool = param(True, "exponent -|x-c|^2/(2 b^2) (true) or /b^2 (eq. 37)")
-    gain: float = param(20.0, "adaptation gain Gamma = 1/gamma [1/s]", 0.0, 1e4, open_low=True)
+    gain: float = param(0.401, "adaptation gain Gamma = 1/gamma [1/s] (the paper: 20)", 0.0, 1e4,
+                        open_low=True)
     leakage: float = param(0.01, "sigma-modification sigma_w [1/s]", 0.0, 100.0)
     weight_max: float = param(5.0, "norm bound W_max per axis", 0.0, 1e3, open_low=True)
     law: WeightLaw = param(WeightLaw.INTEGER, "weight law: integer or fractional_eq44")

@@ -78,6 +78,9 @@ class AntiWindup(enum.Enum):
 class CommonOptions:
     """Options every controller shares.
 
+    The defaults are a real vessel's (CyberShip II class): finite force limits and the
+    auxiliary system (docs/practical.md); the paper has neither (``config/scenarios/paper.yaml``).
+
     Attributes:
         compensation: Uncertainty compensation.
         saturation: Actuator limits ``|tau_i| <= limit_i`` [N, N, N m]; 0 disables an axis.
@@ -101,7 +104,8 @@ class CommonOptions:
 
     compensation: Compensation = param(Compensation.NONE, "lumped-uncertainty compensation")
     saturation: tuple[float, float, float] = param(
-        (0.0, 0.0, 0.0), "actuator limits |X| [N], |Y| [N], |N| [N m]; 0 = unlimited", 0.0)
+        (2.0, 2.0, 1.5), "actuator limits |X| [N], |Y| [N], |N| [N m]; 0 = unlimited (the "
+        "paper)", 0.0)
     anti_windup: AntiWindup = param(
         AntiWindup.NONE, "anti-windup: none, freeze or back_calculation")
     anti_windup_gain: float = param(
@@ -116,12 +120,12 @@ class CommonOptions:
         False, "anti-windup acts on the fractional integral of the FTFOSMC surface "
         "(off: it would move the surface itself)")
     auxiliary_system: bool = param(
-        False, "saturation-aware auxiliary system: the law sees the error less the part the "
-        "actuators could not deliver")
-    auxiliary_frequency: float = param(1.0, "natural frequency of the auxiliary system "
+        True, "saturation-aware auxiliary system: the law sees the error less the part the "
+        "actuators could not deliver (the paper: false)")
+    auxiliary_frequency: float = param(1.18, "natural frequency of the auxiliary system "
                                        "[rad/s]", 0.0, 1e3, open_low=True)
-    auxiliary_damping: float = param(1.0, "damping ratio of the auxiliary system", 0.0, 100.0,
-                                     open_low=True)
+    auxiliary_damping: float = param(0.678, "damping ratio of the auxiliary system", 0.0,
+                                     100.0, open_low=True)
 
 
 @dataclass

@@ -27,7 +27,8 @@ from usv_control.control.smc import PatchedPower
 from usv_control.params import param
 from usv_sim.parameters import CyberShip2Params
 
-__all__ = ["Ftfosmc", "FtfosmcGains", "FtfosmcOptions", "ReachingExponents", "Reading"]
+__all__ = ["TABLE_3", "Ftfosmc", "FtfosmcGains", "FtfosmcOptions", "ReachingExponents",
+           "Reading"]
 
 
 class Reading(enum.Enum):
@@ -53,10 +54,16 @@ class AdaptSignal(enum.Enum):
 
 @dataclass(frozen=True)
 class FtfosmcGains:
-    """Table 3 gains of FTFOSMC (the defaults)."""
+    """Gains of FTFOSMC.
 
-    alpha_s: float = param(0.2, "surface gain on lambda_1 [1/s]", 0.0, 100.0, open_low=True)
-    beta_s: float = param(0.2, "surface gain on lambda_2 [1/s]", 0.0, 100.0, open_low=True)
+    The defaults are the working settings of a CyberShip II-class vessel with force limits
+    ``[2 N, 2 N, 1.5 N m]`` on a 50 Hz motion-capture pose (found by ``usv tune
+    config/scenarios/vessel_mocap.yaml``, docs/practical.md); the paper's Table 3 values are
+    :data:`TABLE_3` (``config/scenarios/paper.yaml``).
+    """
+
+    alpha_s: float = param(0.199, "surface gain on lambda_1 [1/s]", 0.0, 100.0, open_low=True)
+    beta_s: float = param(0.0843, "surface gain on lambda_2 [1/s]", 0.0, 100.0, open_low=True)
     m1: float = param(5.0 / 3.0, "lambda_1 exponent for |e|>=1 (> 1)", 1.0, 10.0, open_low=True)
     m2: float = param(5.0 / 9.0, "lambda_2 exponent for |e|<1 (in (0, 1))", 0.0, 1.0,
                       open_low=True)
@@ -64,8 +71,8 @@ class FtfosmcGains:
                        open_low=True)
     vartheta: float = param(0.3, "fractional order parameter vartheta (Table 3)", 0.0, 0.99,
                             open_low=True)
-    alpha_r: float = param(2.3, "reaching gain on sig^zeta_3", 0.0, 1000.0, open_low=True)
-    beta_r: float = param(2.3, "reaching gain on sig^zeta_4", 0.0, 1000.0, open_low=True)
+    alpha_r: float = param(0.105, "reaching gain on sig^zeta_3", 0.0, 1000.0, open_low=True)
+    beta_r: float = param(0.345, "reaching gain on sig^zeta_4", 0.0, 1000.0, open_low=True)
     m3: float = param(5.0 / 3.0, "reaching exponent for |s|>=1 (> 1)", 1.0, 10.0, open_low=True)
     m4: float = param(7.0 / 9.0, "reaching exponent for |s|<1 (in (0, 1))", 0.0, 1.0,
                       open_low=True)
@@ -75,9 +82,17 @@ class FtfosmcGains:
             raise ValueError("m2 and m4 must be < 1")
 
 
+#: The paper's Table 3 gains of FTFOSMC (Electronics 2022, 11(5), 726).
+TABLE_3 = FtfosmcGains(alpha_s=0.2, beta_s=0.2, alpha_r=2.3, beta_r=2.3)
+
+
 @dataclass(frozen=True)
 class FtfosmcOptions:
-    """Readings and numerical options of FTFOSMC (defaults: R1, Caputo-type, bounded memory)."""
+    """Readings and numerical options of FTFOSMC.
+
+    Defaults: R1, Caputo-type, bounded memory, and the reaching term low-passed at 0.664 Hz
+    for measured states (the paper: no filter).
+    """
 
     reading: Reading = param(Reading.R1, "fractional order d: R1 = 1+vartheta, R2 = vartheta")
     initialisation: Initialisation = param(
@@ -88,7 +103,7 @@ class FtfosmcOptions:
                                   0.0, 10.0)
     memory: MemoryKind = param(MemoryKind.BOUNDED, "fractional operator memory")
     adapt_signal: AdaptSignal = param(AdaptSignal.SIGMA, "RBF adaptation signal")
-    reaching_filter_hz: float = param(0.0, "cut-off of a first-order low-pass on the "
+    reaching_filter_hz: float = param(0.664, "cut-off of a first-order low-pass on the "
                                       "fractional reaching term D^(2-d) rho(s) [Hz]; 0 = off "
                                       "(the paper); for noisy measurements", 0.0, 1e4)
 
