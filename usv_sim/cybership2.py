@@ -37,7 +37,7 @@ import numpy as np
 
 from usv_sim.parameters import SET_B_COMPLETED, CyberShip2Params
 
-__all__ = ["CyberShip2"]
+__all__ = ["CyberShip2", "make_rhs"]
 
 ArrayLike3 = Sequence[float] | np.ndarray
 
@@ -124,8 +124,8 @@ class CyberShip2:
         self._M_inv = M_inv
         coefficients = (float(m11), float(m22), float(0.5 * (m23 + m32)), float(i11),
                         float(i22), float(i23), float(i32), float(i33), p)
-        self._rhs = _make_rhs(*coefficients, math.cos, math.sin)  # floats: one vessel
-        self._rhs_batch = _make_rhs(*coefficients, np.cos, np.sin)  # (N,) columns: a batch
+        self._rhs = make_rhs(*coefficients, math.cos, math.sin)  # floats: one vessel
+        self._rhs_batch = make_rhs(*coefficients, np.cos, np.sin)  # (N,) columns: a batch
 
     @property
     def M(self) -> np.ndarray:
@@ -384,7 +384,7 @@ def _rk4(f: Callable[..., tuple], h: float, x, y, psi, u, v, r, X0, Y0, N0, X1, 
     )
 
 
-def _make_rhs(
+def make_rhs(
     m11: float,
     m22: float,
     m23s: float,
@@ -396,13 +396,17 @@ def _make_rhs(
     p: CyberShip2Params,
     cos: Callable,
     sin: Callable,
+    fabs: Callable = abs,
 ) -> Callable[..., tuple[float, float, float, float, float, float]]:
     """Build the right-hand side ``(psi, u, v, r, X, Y, N) -> (eta_dot, nu_dot)``.
 
     The coefficients live in closure cells (fast to read). ``X, Y, N`` are the total
     body-frame generalized forces ``tau + delta`` [N, N, N·m]; ``m23s = (m23 + m32)/2``.
     The arguments are floats (with ``cos, sin = math.cos, math.sin``) or ``(N,)`` arrays
-    (with ``np.cos, np.sin``): one formula for one vessel and for a batch.
+    (with ``np.cos, np.sin``): one formula for one vessel and for a batch. With CasADi's
+    ``cos, sin`` it builds the same formula on symbols (the time-optimal manoeuvre of
+    :mod:`usv_control.analysis.minimum_time`), which may pass a smooth ``fabs`` for the
+    ``|u|, |v|, |r|`` of the damping; the default is the builtin ``abs``.
 
     ``C(nu) nu = [c13 r, c23 r, -c13 u - c23 v]`` and
     ``D(nu) nu = [d11 u, d22 v + d23 r, d32 v + d33 r]`` with the entries of
@@ -420,9 +424,9 @@ def _make_rhs(
     ) -> tuple[float, float, float, float, float, float]:
         c = cos(psi)
         s = sin(psi)
-        au = abs(u)
-        av = abs(v)
-        ar = abs(r)
+        au = fabs(u)
+        av = fabs(v)
+        ar = fabs(r)
         c13 = -m22 * v - m23s * r
         c23 = m11 * u
         d11 = -Xu - Xuu * au - Xuuu * u * u
