@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from usv_control.apps.experiment import plan_runs, run_experiment, simulate_run
@@ -46,10 +47,21 @@ def test_short_lab_vessel_run_end_to_end(tmp_path):
         assert 0.0 <= a["saturated_time_s"] <= 3.0
         assert a["achieved_energy"] > 0.0
         assert result[name]["minimum_time_s"] > 0.0
+        # the time-optimal manoeuvre (docs/minimum_time.md), or the box bound it falls back
+        # to; the capability box (rest to rest, bang-bang: 2 sqrt(d / a) at the box's
+        # largest accelerations) stays beside it as a lower bound
+        m = result[name]
+        assert m["minimum_time_source"] in ("time-optimal", "capability box")
+        assert m["minimum_time_box_s"] == pytest.approx(1.13, abs=0.01)
+        if m["minimum_time_source"] == "capability box":
+            assert m["minimum_time_s"] == m["minimum_time_box_s"]
+        else:
+            assert m["minimum_time_s"] > m["minimum_time_box_s"]
     # the paper's disturbance exceeds the yaw capability: the yaw request is not met at once
     assert result["rbf_ftfosmc"]["actuators"]["saturated_time_axes_s"][2] > 1.0
     report = (out / "report.md").read_text()
     assert "## Real actuators" in report and "rbf_ftfosmc+freeze" in report
+    assert "ratio to capability-box lower bound" in report and "Minimum time of the start" in report
     assert (out / "actuators_rbf_ftfosmc.png").stat().st_size > 0
     assert json.loads((out / "metrics.json").read_text())["scenario"] == "lab_short"
 

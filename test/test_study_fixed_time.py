@@ -19,6 +19,8 @@ import pytest
 from usv_control.analysis.batch import LogRecorder, simulate_batch
 from usv_control.analysis.fixed_time import (
     Bands,
+    GroupResult,
+    MinimumTimes,
     StartSampling,
     UnitResult,
     collect,
@@ -255,8 +257,15 @@ def test_actuated_unit_times_are_those_of_the_metrics_on_its_logged_runs():
     tiny = dataclasses.replace(calm, starts=3, horizon_s=22.0, chunk=2,
                                controllers={"afntsmc": config})
     spec = dataclasses.replace(spec, variants=(spec.primary, tiny), sweep=())
-    units = [u for u in plan_units(spec) if u.group == "actuators_calm"]
+    plan = [u for u in plan_units(spec) if u.group == "actuators_calm"]
+    units = [u for u in plan if not u.minimum_time]
     assert [(u.first, u.size, u.actuated) for u in units] == [(0, 2, True), (2, 1, True)]
+    # and the same starts once more, for their time-optimal minimum times, after every run
+    minimum = [u for u in plan if u.minimum_time]
+    assert [(u.first, u.size, u.kind) for u in minimum] == [(0, 2, "minimum_time"),
+                                                           (2, 1, "minimum_time")]
+    assert min(u.index for u in minimum) > max(u.index for u in plan_units(spec)
+                                                if not u.minimum_time)
     assert units[0].control_period_s == pytest.approx(0.01)
     # AFNTSMC from start 2's pose (0.137 m, 0.458 rad) at rest settles at about 17 s here
     unit = dataclasses.replace(units[1], nu0=np.zeros((1, 3)))
@@ -385,6 +394,97 @@ def test_the_study_file_resolves_the_paper_setting():
     assert max(u.size for u in actuated) < max(v.starts for v in quick.variants)  # >1 unit
 
 
+def test_a_minimum_time_unit_solves_each_start():
+    import dataclasses
+
+    spec = load_fixed_time_study(STUDY, quick=True)
+    unit = next(u for u in plan_units(spec) if u.minimum_time and u.group == "actuators_calm")
+    assert unit.quick and unit.kind == "minimum_time"
+    quick = run_unit(unit).minimum_time
+    assert np.isnan(quick.time_s).all() and all(x.startswith("not solved") for x in quick.status)
+    assert np.all(quick.box_s > 0.0)
+    # the lab vessel's start (at rest, 0.141 m from x_r(0)) and one far beyond reach
+    full = dataclasses.replace(unit, quick=False, eta0=np.array([[0.0, 0.0, 0.0],
+                                                                [90.0, 0.0, 0.0]]),
+                               nu0=np.zeros((2, 3)))
+    res = run_unit(full)
+    m = res.minimum_time
+    assert res.size == 2 and np.isnan(res.settling_s).all()
+    assert m.status[0] == "converged" and m.status[1].startswith("not solved")
+    # docs/minimum_time.md: 3.62 s on 30 intervals; the study's 20 give a little more
+    assert 3.0 < m.time_s[0] < 4.5 and m.time_s[0] > 2.0 * m.box_s[0]
+    assert m.replay_in_band[0] and np.isnan(m.time_s[1])
+    # at x1 the eq. 48 yaw moment (>= 1.49 N m over the first 31 s) exceeds the 0.81 N m
+    # capability at every instant: no run holds its heading, nothing is solved
+    disturbed = next(u for u in plan_units(spec) if u.minimum_time and u.group == "actuators")
+    assert disturbed.disturbance_scale == 1.0
+    held = run_unit(dataclasses.replace(disturbed, quick=False)).minimum_time
+    assert all(x.startswith("not solved: the disturbance's yaw moment") for x in held.status)
+    assert np.isnan(held.time_s).all()
+
+
+def test_actuated_ratios_divide_by_the_time_optimal_minimum_time():
+    """Synthetic times through collect, evaluate, starts_rows and the report: an actuated
+    variant's ratio is its settling time over each start's time-optimal minimum time (where
+    one converged), the capability-box ratio stays beside it."""
+    from usv_control.analysis.fixed_time_report import evaluate, report_markdown, starts_rows
+
+    spec = load_fixed_time_study(STUDY, quick=True)
+    calm = next(v for v in spec.variants if v.name == "actuators_calm")
+    assert calm.starts == 3
+    units = plan_units(spec)
+    settle = np.array([8.0, np.inf, 12.0])
+    position = np.array([6.0, np.inf, 9.0])
+    optimal = {0: 4.0, 1: np.nan, 2: 3.0}
+    status = {0: "converged", 1: "not converged: Maximum_Iterations_Exceeded", 2: "converged"}
+    results = []
+    for u in units:
+        idx = np.arange(u.first, u.first + u.size)
+        nan = np.full(u.size, np.nan)
+        if u.minimum_time:
+            mt = MinimumTimes(np.array([optimal[i] for i in idx]), np.full(u.size, 1.0),
+                              [status[i] for i in idx], np.ones(u.size, bool),
+                              np.zeros((u.size, 4)), np.zeros(u.size))
+            results.append(UnitResult(u.index, u.first, nan, nan, nan, nan, nan,
+                                      minimum_time=mt))
+        elif u.group == "actuators_calm":
+            results.append(UnitResult(u.index, u.first, settle[idx], position[idx],
+                                      settle[idx], settle[idx], nan))
+        else:
+            inf = np.full(u.size, np.inf)
+            results.append(UnitResult(u.index, u.first, inf, inf, inf, inf, nan))
+    groups = collect(spec, units, results)
+    for kind in calm.controllers:
+        g = groups["actuators_calm"][kind]
+        assert isinstance(g, GroupResult) and g.minimum_time is not None
+        np.testing.assert_array_equal(g.minimum_time.time_s, [4.0, np.nan, 3.0])
+    assert groups["saturated"]["afntsmc"].minimum_time is None
+    summary = evaluate(spec, groups)
+    row = summary["groups"]["actuators_calm"]["afntsmc"]
+    assert row["minimum_time_ratio"] == {"count": 2, "min": 2.0, "median": 3.0, "max": 4.0}
+    a_xy, a_psi = max_accelerations(CyberShip2(parameter_set(calm.plant)).M, calm.limits)
+    st = spec.starts(3)
+    box = [minimum_time_s(max(st.position_error_m[i] - 0.01, 0.0),
+                          max(abs(st.heading_error_rad[i]) - 0.01, 0.0), a_xy, a_psi)
+           for i in (0, 2)]
+    assert row["minimum_time_box_ratio"]["count"] == 2
+    assert row["minimum_time_box_ratio"]["min"] == pytest.approx(
+        min(6.0 / box[0], 9.0 / box[1]), rel=1e-12)
+    m = summary["saturation"]["actuators_calm"]["minimum_time"]
+    assert (m["starts"], m["converged"], m["not_converged"], m["not_solved"]) == (3, 2, 1, 0)
+    assert m["median_s"] == pytest.approx(3.5) and m["over_box"]["median"] == pytest.approx(3.5)
+    rows = [r for r in starts_rows(spec, groups) if r[0] == "actuators_calm"]
+    assert [r[14] for r in rows[:3]] == [4.0, pytest.approx(np.nan, nan_ok=True), 3.0]
+    assert [r[16] for r in rows[:3]] == [status[0], status[1], status[2]]
+    report = report_markdown(summary)
+    assert "converged for 2 of 3 starts, 1 did not converge" in report
+    assert "settling / time-optimal minimum time" in report
+    assert "capability-box lower bound" in report
+    verdict = next(v for v in summary["verdicts_markdown"]
+                   if "real actuators (actuators_calm)" in v)
+    assert "settling/time-optimal minimum time 2.00–4.00" in verdict
+
+
 # -------------------------------------------------------------------------- end to end
 
 def _study(out: Path, *extra: str) -> subprocess.CompletedProcess:
@@ -458,7 +558,23 @@ def test_quick_study_end_to_end(quick_local):
     for r in mine:
         want = minimum_time_s(max(float(r["position_error_m"]) - 0.01, 0.0),
                               max(abs(float(r["heading_error_rad"])) - 0.01, 0.0), a_xy, a_psi)
-        assert float(r["minimum_time_s"]) == pytest.approx(float(want), rel=1e-12)
+        assert float(r["minimum_time_box_s"]) == pytest.approx(float(want), rel=1e-12)
+        # the time-optimal minimum time: known exactly where IPOPT converged
+        status = r["minimum_time_status"]
+        assert status == "converged" or status.startswith(("not converged", "not solved"))
+        assert math.isfinite(float(r["minimum_time_s"])) == (status == "converged")
+    # both controllers divide by the same per-start minimum times
+    by_start = {}
+    for r in mine:
+        by_start.setdefault(r["start"], set()).add((r["minimum_time_s"], r["minimum_time_status"]))
+    assert all(len(v) == 1 for v in by_start.values())
+    assert "Time-optimal minimum time per start" in report
+    # the other saturated variants keep the box bound as their minimum time
+    for r in rows:
+        if r["group"] == "saturated":
+            assert r["minimum_time_s"] == r["minimum_time_box_s"]
+            assert r["minimum_time_status"] == "saturation box"
+    assert "time-optimal manoeuvres" in stderr
     assert "thrust allocator and CyberShip II actuator model, 100 Hz control" in report
     for r in rows:
         for key in ("position_error_m", "settling_s", "reaching_s", "diverged_at_s"):

@@ -28,11 +28,13 @@ from usv_control.control.trajectories import Reference
 from usv_sim.actuated import ActuatedSimulation
 from usv_sim.actuators import CyberShip2ActuatorParams, CyberShip2Actuators
 from usv_sim.cybership2 import CyberShip2
+from usv_sim.kinematics import wrap_angle
 from usv_sim.parameters import parameter_set
 from usv_sim.simulation import VesselSimulation
 
-__all__ = ["ACTUATOR_NAMES", "ActuatorTrace", "actuator_metrics", "capability",
-           "minimum_time_for", "plot_actuator_commands", "simulate_actuated"]
+__all__ = ["ACTUATOR_NAMES", "ActuatorTrace", "MinimumTimeFigures", "actuator_metrics",
+           "capability", "minimum_time_box_for", "minimum_time_for", "plot_actuator_commands",
+           "simulate_actuated"]
 
 ACTUATOR_NAMES = ("n1", "n2", "n3", "delta1", "delta2")
 _RPM = 60.0 / (2.0 * math.pi)
@@ -82,7 +84,9 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
                       allocator: AllocatorConfig | None = None, name: str = "",
                       progress: Callable[[str], None] | None = None,
                       allocator_actuators: CyberShip2ActuatorParams | None = None,
-                      seen: SeenState | None = None) -> tuple[RunLog, ActuatorTrace, dict]:
+                      seen: SeenState | None = None,
+                      stop_when: Callable[[float, np.ndarray], bool] | None = None
+                      ) -> tuple[RunLog, ActuatorTrace, dict]:
     """Run one closed loop through the allocator and the actuator model.
 
     Args:
@@ -108,6 +112,9 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
             :func:`usv_msgs_py.wire.state_through_odometry` (the odometry message's
             arithmetic; with a reference read from a Path this is the DDS loop bit for
             bit). None: the exact simulated state at ``k * control_period_s``.
+        stop_when: Called after each control step with its time and the true tracking
+            error ``eta - x_r`` (heading wrapped); ``True`` ends the run there (None: runs
+            ``duration_s``).
 
     Returns:
         ``(log, trace, info)``: the :class:`RunLog` (``tau`` is the controller's command),
@@ -158,6 +165,11 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
         if not np.isfinite(tau).all():
             diverged = t
             break
+        if stop_when is not None:
+            error = vessel.eta - x_r
+            error[2] = wrap_angle(float(error[2]))
+            if stop_when(t, error):
+                break
         if k == steps:
             break
         vessel.set_command(result.commands)
@@ -192,8 +204,45 @@ def capability(actuators: CyberShip2ActuatorParams, u: float = 0.0) -> np.ndarra
     return out
 
 
-def minimum_time_for(log: RunLog, model_set: str, limits: Sequence[float]) -> float:
-    """Rest-to-rest minimum time [s] over the run's initial error under ``limits``.
+@dataclass(frozen=True)
+class MinimumTimeFigures:
+    """The minimum time of a run's start error: time-optimal, and the capability-box bound.
+
+    Attributes:
+        time_s: The figure the ratios divide by [s]: the time-optimal manoeuvre's ``T*`` when
+            IPOPT converged, else the capability-box bound (``source`` says which).
+        box_s: The capability-box lower bound [s] (:func:`minimum_time_box_for`).
+        optimal_s: The time-optimal ``T*`` [s] (None: not computed or not converged).
+        source: ``"time-optimal"`` or ``"capability box"``.
+        status: IPOPT's status, or why there is no ``T*``.
+        disturbance_scale: The eq. 48 scale of the manoeuvre.
+        replay_error: ``[planar m, heading rad, velocity m/s, yaw rate rad/s]`` errors at the
+            end of the replay of the optimal commands through the numpy plant (None: none).
+        replay_in_band: The replay ended within twice the terminal tolerances.
+        tolerances: ``[position m, heading rad, velocity m/s, yaw rate rad/s]`` of the terminal
+            set.
+        wall_time_s: Wall time of the computation [s].
+    """
+
+    time_s: float
+    box_s: float
+    optimal_s: float | None
+    source: str
+    status: str
+    disturbance_scale: float = 0.0
+    replay_error: tuple[float, ...] | None = None
+    replay_in_band: bool = False
+    tolerances: tuple[float, ...] = ()
+    wall_time_s: float = 0.0
+
+    @property
+    def optimal(self) -> bool:
+        """The time-optimal manoeuvre converged (``time_s`` is ``T*``)."""
+        return self.optimal_s is not None
+
+
+def minimum_time_box_for(log: RunLog, model_set: str, limits: Sequence[float]) -> float:
+    """Capability-box rest-to-rest time [s] over the run's initial error under ``limits``.
 
     :func:`usv_control.analysis.fixed_time.minimum_time_s` with the accelerations of
     :func:`~usv_control.analysis.fixed_time.max_accelerations` for the box ``limits`` (the
@@ -202,6 +251,51 @@ def minimum_time_for(log: RunLog, model_set: str, limits: Sequence[float]) -> fl
     a_xy, a_psi = max_accelerations(CyberShip2(parameter_set(model_set)).M, limits)
     e0 = log.error[0]
     return float(minimum_time_s(math.hypot(e0[0], e0[1]), e0[2], a_xy, a_psi))
+
+
+def minimum_time_for(log: RunLog, model_set: str, limits: Sequence[float],
+                     reference: Reference | None = None,
+                     actuators: CyberShip2ActuatorParams | None = None,
+                     disturbance_scale: float = 0.0, position_band_m: float = 0.01,
+                     heading_band_rad: float = 0.01, t_max: float = 60.0
+                     ) -> MinimumTimeFigures:
+    """The minimum time of the run's start: the time-optimal manoeuvre, failing soft to the box.
+
+    The manoeuvre (:func:`usv_control.analysis.minimum_time.minimum_time_actuated`,
+    docs/minimum_time.md) starts from the run's first logged pose and velocity with the
+    actuators at rest and ends inside the settling bands, moving with ``reference``, under
+    ``actuators`` and the eq. 48 disturbance at ``disturbance_scale``, for ``T`` up to
+    ``t_max`` [s] (the run's duration: a slower manoeuvre could not settle a run). Without a
+    reference, or when IPOPT does not converge, ``time_s`` is the capability-box bound
+    (:func:`minimum_time_box_for`) and ``source`` says so.
+    """
+    import dataclasses
+
+    from usv_control.analysis.minimum_time import TerminalTolerances, minimum_time_actuated
+
+    box = minimum_time_box_for(log, model_set, limits)
+    if reference is None or actuators is None:
+        return MinimumTimeFigures(box, box, None, "capability box",
+                                  "no reference or actuator set given", disturbance_scale)
+    tol = dataclasses.replace(TerminalTolerances(), position_m=position_band_m,
+                              heading_rad=heading_band_rad)
+    start = float(log.t[0])
+    if abs(start) > 1e-9:  # the reference is the scenario's from t = 0
+        return MinimumTimeFigures(box, box, None, "capability box",
+                                  f"the log starts at t = {start:g} s, not 0", disturbance_scale)
+    r = minimum_time_actuated(reference, log.eta[0], log.nu[0], plant=model_set,
+                              actuators=actuators, disturbance_scale=disturbance_scale,
+                              tolerances=tol, box_time_s=box, t_max=t_max)
+    replay = (tuple(float(x) for x in r.replay_error)
+              if np.all(np.isfinite(r.replay_error)) else None)
+    common = {"disturbance_scale": disturbance_scale, "replay_error": replay,
+              "replay_in_band": r.replay_in_band, "tolerances": tuple(tol.limits.tolist()),
+              "wall_time_s": r.wall_time_s}
+    if r.success and math.isfinite(r.time_s):
+        return MinimumTimeFigures(float(r.time_s), box, float(r.time_s), "time-optimal",
+                                  r.status, **common)
+    return MinimumTimeFigures(box, box, None, "capability box",
+                              f"IPOPT did not converge ({r.status})", **common)
 
 
 def actuator_metrics(trace: ActuatorTrace, actuators: CyberShip2ActuatorParams,
@@ -270,26 +364,52 @@ def _f(x: float | None, digits: int = 3) -> str:
 
 
 def actuator_report(metrics: Mapping[str, Mapping], variants: Mapping[str, tuple[str, str]],
-                    limits: Sequence[float], minimum_time_s: float,
+                    limits: Sequence[float], minimum: MinimumTimeFigures | float,
                     figures: Sequence[Path] = ()) -> list[str]:
     """Markdown lines of the report's actuator section.
 
     Args:
-        metrics: Run name -> metrics (with ``actuators`` and ``settling_ratio``).
+        metrics: Run name -> metrics (with ``actuators``, ``settling_ratio`` and
+            ``settling_ratio_box``).
         variants: Run name -> ``(controller, anti-windup mode)``.
-        limits: Per-axis capability [N, N, N m] used for the minimum time.
-        minimum_time_s: The rest-to-rest minimum time [s] of the start error.
+        limits: Per-axis capability [N, N, N m] used for the capability-box bound.
+        minimum: The minimum time of the start error (:func:`minimum_time_for`); a float is
+            taken as the capability-box bound alone.
         figures: Actuator-command figures (linked by file name).
     """
+    if not isinstance(minimum, MinimumTimeFigures):
+        minimum = MinimumTimeFigures(float(minimum), float(minimum), None, "capability box",
+                                     "not computed")
+    box_text = (f"Capability-box lower bound (each axis alone at its capability, all box "
+                f"corners at once, rest to rest, bang-bang; `fixed_time.minimum_time_s`): "
+                f"{minimum.box_s:.3g} s.")
+    if minimum.optimal:
+        calm = ("calm water" if minimum.disturbance_scale == 0.0 else
+                f"eq. 48 disturbance x{minimum.disturbance_scale:g}")
+        replay = ""
+        if minimum.replay_error is not None:
+            e = minimum.replay_error
+            replay = (f" Its commands replayed through the simulated plant (1 ms) end "
+                      f"{e[0]:.3g} m / {e[1]:.3g} rad from the reference, velocity "
+                      f"{e[2]:.2g} m/s and yaw rate {e[3]:.2g} rad/s off "
+                      + ("(within twice the terminal set)." if minimum.replay_in_band else
+                         "(**outside twice the terminal set**: treat the time with care)."))
+        head = (f"Minimum time of the start error: **{minimum.time_s:.3g} s**, the time-optimal "
+                f"manoeuvre through these actuators and their servos ({calm}; CasADi + IPOPT, "
+                f"docs/minimum_time.md): the earliest time the vessel can be inside the "
+                f"settling bands while moving with the reference.{replay} {box_text}")
+    else:
+        head = (f"Minimum time of the start error: the time-optimal manoeuvre is not available "
+                f"({minimum.status}), so the ratio column uses the **capability-box lower "
+                f"bound** instead. {box_text}")
     lines = ["## Real actuators: allocation, saturation, anti-windup", "",
              f"Capability at rest (each axis alone): |X| ≤ {limits[0]:.3g} N, "
-             f"|Y| ≤ {limits[1]:.3g} N, |N| ≤ {limits[2]:.3g} N·m. Rest-to-rest minimum "
-             f"time over the start error with that box (bang-bang, "
-             f"`fixed_time.minimum_time_s`): {minimum_time_s:.3g} s.", "",
+             f"|Y| ≤ {limits[1]:.3g} N, |N| ≤ {limits[2]:.3g} N·m. {head}", "",
              "| run | controller | anti-windup | settling [s] | ratio to min. time | "
+             "ratio to capability-box lower bound | "
              "RMSE pos. [m] | RMSE heading [rad] | saturated [s] | saturated N [s] | "
              "energy [N² s] | propeller effort [s] | RMSE f̂ − f_u x/y/ψ |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, m in metrics.items():
         kind, mode = variants.get(name, (name, "none"))
         a = m["actuators"]
@@ -297,7 +417,8 @@ def actuator_report(metrics: Mapping[str, Mapping], variants: Mapping[str, tuple
         est = "/".join(_f(x, 2) for x in est) if est is not None else "–"
         lines.append(
             f"| {name} | {kind} | {mode} | {_f(m.get('settling_time_s'))} | "
-            f"{_f(m.get('settling_ratio'))} | {_f(m.get('rmse_position_m'))} | "
+            f"{_f(m.get('settling_ratio'))} | {_f(m.get('settling_ratio_box'))} | "
+            f"{_f(m.get('rmse_position_m'))} | "
             f"{_f(m.get('rmse_heading_rad'))} | {_f(a['saturated_time_s'])} | "
             f"{_f(a['saturated_time_axes_s'][2])} | {_f(a['achieved_energy'])} | "
             f"{_f(a['propeller_effort_s'])} | {est} |")

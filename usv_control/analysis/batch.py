@@ -31,7 +31,8 @@ from usv_sim.cybership2 import CyberShip2
 from usv_sim.parameters import CyberShip2Params
 from usv_sim.simulation import VesselSimulation, healthy_rows
 
-__all__ = ["BatchResult", "BatchStep", "LogRecorder", "Recorder", "StepProgress", "run_batch",
+__all__ = ["BatchResult", "BatchStep", "LogRecorder", "Recorder", "RunComplete", "StepProgress",
+           "run_batch",
            "simulate_batch"]
 
 Progress = Callable[[str], None]
@@ -39,6 +40,10 @@ Progress = Callable[[str], None]
 
 def _stderr(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
+
+
+class RunComplete(Exception):
+    """Raised by a recorder to end a run after the current step (its records kept)."""
 
 
 @dataclass(slots=True)
@@ -156,7 +161,8 @@ def run_batch(controller: TrackingController, vessels: VesselSimulation, referen
         reference: Reference shared by every vessel (world NED).
         duration_s: Simulated time [s].
         control_period_s: Control period [s]; an integer multiple of the simulator step.
-        recorders: Called with a :class:`BatchStep` at every control step.
+        recorders: Called with a :class:`BatchStep` at every control step; one that raises
+            :class:`RunComplete` ends the run after that step (its records kept).
         progress: Called with a one-line status every 10 % (None: silent).
         label: Name used in the progress lines.
 
@@ -193,8 +199,11 @@ def run_batch(controller: TrackingController, vessels: VesselSimulation, referen
             if recorders:
                 step = BatchStep(k, t, eta, nu, x_r, x_r_dot, x_r_ddot, tau, state,
                                  vessels.current_disturbance(), active, vessels.plant)
-                for record in recorders:
-                    record(step)
+                try:
+                    for record in recorders:
+                        record(step)
+                except RunComplete:
+                    break
             if k == steps:
                 break
             if single:  # one vessel: the same tests on floats, and the run ends with it

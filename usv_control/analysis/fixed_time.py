@@ -14,7 +14,10 @@ line, the executor, the progress lines and the files.
 * A variant with ``actuated`` runs each start alone through the thrust allocator and the
   CyberShip II actuator model (:func:`usv_control.analysis.actuated.simulate_actuated`, a QP
   per control step, so no batch); its units hold a few starts each, so that every worker is
-  used, and its settling times are measured from the logged run by the same rule.
+  used, and its settling times are measured from the logged run by the same rule. An actuated
+  variant also has minimum-time units (:attr:`WorkUnit.minimum_time`): the time-optimal
+  manoeuvre of each of its starts (:func:`usv_control.analysis.minimum_time.minimum_time_actuated`,
+  one optimal control problem per start), the denominator of its settling ratios.
 * :func:`collect` joins the unit results per group, :func:`summarize_times` and
   :func:`per_decade` reduce them, and the ``*_verdict`` functions turn them into verdicts.
 
@@ -45,8 +48,9 @@ from usv_sim.cybership2 import CyberShip2
 from usv_sim.parameters import parameter_set
 
 __all__ = [
-    "Bands", "GroupResult", "StartSampling", "Starts", "StudySpec", "SweepPoint", "TimeSummary",
-    "UnitResult", "Variant", "Verdict", "WorkUnit", "collect", "decade_edges",
+    "Bands", "GroupResult", "MinimumTimes", "StartSampling", "Starts", "StudySpec",
+    "SweepPoint", "TimeSummary", "UnitResult", "Variant", "Verdict", "WorkUnit", "collect",
+    "decade_edges",
     "fixed_time_verdict", "group_minimum_time_s", "max_accelerations", "minimum_time_s",
     "per_decade", "plan_units", "plant_accelerations", "reaching_bound_s", "reaching_verdict",
     "run_unit",
@@ -63,6 +67,14 @@ VESSEL_COST_S = {"rbf_ftfosmc": 2.1e-6, "ftfosmc": 1.9e-6, "afntsmc": 0.6e-6, "n
 #: QP) plus ``ACTUATED_SUBSTEP_COST_S`` per plant step within it [s] (idle core; ETA only).
 ACTUATED_STEP_COST_S = 4.5e-4
 ACTUATED_SUBSTEP_COST_S = 5.5e-5
+#: Wall time of one start's time-optimal manoeuvre [s], and of a quick plan's (which solves
+#: none: the box bound only) (idle core; ETA and order only).
+MINIMUM_TIME_COST_S = 25.0
+MINIMUM_TIME_QUICK_COST_S = 0.05
+#: The time-optimal manoeuvre of a start is sought up to ``max(horizon, this)`` [s].
+MINIMUM_TIME_FLOOR_S = 10.0
+#: The status of a quick plan's minimum times (none is computed).
+QUICK_MINIMUM_TIME_STATUS = "not solved: a --quick plan computes no time-optimal manoeuvre"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -227,6 +239,10 @@ class WorkUnit:
             wrench acts on the hull, as a batch).
         allocator: Allocation weights of an actuated unit.
         allocator_actuators: The actuator set the allocator believes in (None: ``actuators``).
+        minimum_time: A minimum-time unit of an actuated variant: it computes the
+            time-optimal manoeuvre of each of its starts (no controller runs; ``kind`` is
+            :data:`MINIMUM_TIME_KIND`).
+        quick: A ``--quick`` plan: a minimum-time unit then solves nothing (box bound only).
     """
 
     group: str
@@ -247,6 +263,8 @@ class WorkUnit:
     actuators: CyberShip2ActuatorParams | None = None
     allocator: AllocatorConfig | None = None
     allocator_actuators: CyberShip2ActuatorParams | None = None
+    minimum_time: bool = False
+    quick: bool = False
 
     @property
     def size(self) -> int:
@@ -266,6 +284,8 @@ class WorkUnit:
 
 def unit_cost(unit: WorkUnit) -> float:
     """Estimated wall time of the unit on one idle core [s]."""
+    if unit.minimum_time:
+        return unit.size * (MINIMUM_TIME_QUICK_COST_S if unit.quick else MINIMUM_TIME_COST_S)
     steps = unit.horizon_s / unit.control_period_s
     if unit.actuated:
         substeps = unit.control_period_s / unit.step_s
@@ -287,6 +307,7 @@ class UnitResult:
         reaching_s: ``max_i |s_i|`` into the ``eps`` band.
         diverged_at_s: Time of divergence (NaN: never).
         wall_time_s: Wall time of the batch [s].
+        minimum_time: The minimum times of a minimum-time unit (its time arrays are NaN).
     """
 
     index: int
@@ -297,11 +318,137 @@ class UnitResult:
     reaching_s: np.ndarray
     diverged_at_s: np.ndarray
     wall_time_s: float = 0.0
+    minimum_time: MinimumTimes | None = None
 
     @property
     def size(self) -> int:
         """Number of runs."""
         return int(self.settling_s.shape[0])
+
+
+#: The ``kind`` of a minimum-time unit.
+MINIMUM_TIME_KIND = "minimum_time"
+
+
+@dataclass
+class MinimumTimes:
+    """Per start of an actuated variant: the time-optimal minimum time and the box bound.
+
+    Attributes:
+        time_s: ``T*`` of the time-optimal manoeuvre [s] (docs/minimum_time.md); NaN where
+            IPOPT did not converge or the start was not solved (``status`` says why).
+        box_s: The capability-box lower bound of :func:`group_minimum_time_s` [s].
+        status: ``converged``, ``not converged: <IPOPT status>`` or ``not solved: <why>``.
+        replay_in_band: The optimal commands replayed through the numpy plant end within
+            twice the terminal set.
+        replay_error: ``(n, 4)`` errors at the end of the replay ``[m, rad, m/s, rad/s]``
+            (NaN: none).
+        wall_time_s: Wall time per start [s].
+    """
+
+    time_s: np.ndarray
+    box_s: np.ndarray
+    status: list[str]
+    replay_in_band: np.ndarray
+    replay_error: np.ndarray
+    wall_time_s: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.time_s.shape[0])
+
+    def slice(self, start: int, stop: int) -> MinimumTimes:
+        """Starts ``start..stop-1``."""
+        return MinimumTimes(self.time_s[start:stop], self.box_s[start:stop],
+                            self.status[start:stop], self.replay_in_band[start:stop],
+                            self.replay_error[start:stop], self.wall_time_s[start:stop])
+
+    @staticmethod
+    def concatenate(parts: Sequence[MinimumTimes]) -> MinimumTimes:
+        """The parts one after the other."""
+        return MinimumTimes(*(np.concatenate([getattr(q, f) for q in parts])
+                              for f in ("time_s", "box_s")),
+                            [x for q in parts for x in q.status],
+                            *(np.concatenate([getattr(q, f) for q in parts])
+                              for f in ("replay_in_band", "replay_error", "wall_time_s")))
+
+
+def _run_minimum_time_unit(unit: WorkUnit) -> UnitResult:
+    """:func:`run_unit` of a minimum-time unit: the time-optimal manoeuvre of each start.
+
+    From the start at rest (actuators) onto the study's reference, under the unit's
+    actuators and disturbance, into the settling bands while moving with the reference
+    (:func:`usv_control.analysis.minimum_time.minimum_time_actuated`), for ``T`` up to
+    ``max(horizon, MINIMUM_TIME_FLOOR_S)``: a longer manoeuvre could not settle a run within
+    the horizon. Each start stops at its first converged guess, with at most 200 IPOPT
+    iterations per solve. A quick unit (a check of the pipeline) solves nothing: its starts
+    keep the box bound only, with the status :data:`QUICK_MINIMUM_TIME_STATUS`. Nor does a
+    unit whose disturbance needs more yaw moment at every instant than the actuators can give
+    (:func:`_unholdable_heading`): no run can settle there, so there is no ratio to divide.
+    """
+    from usv_control.analysis.minimum_time import (
+        TerminalTolerances,
+        capability_box_time,
+        minimum_time_actuated,
+    )
+
+    n = unit.size
+    b = unit.bands
+    tol = TerminalTolerances(position_m=b.position_m, heading_rad=b.heading_rad)
+    x_r0 = np.asarray(unit.reference.sample(0.0).x_r, dtype=float)
+    times, boxes = np.full(n, np.nan), np.full(n, np.nan)
+    in_band, errors, walls = np.zeros(n, bool), np.full((n, 4), np.nan), np.zeros(n)
+    status: list[str] = []
+    start = time.perf_counter()
+    t_max = max(unit.horizon_s, MINIMUM_TIME_FLOOR_S)
+    unholdable = _unholdable_heading(unit, t_max)
+    for i in range(n):
+        box = capability_box_time(unit.eta0[i], x_r0, unit.plant, unit.actuators, tol)
+        boxes[i] = box
+        if unit.quick or unholdable:
+            status.append(QUICK_MINIMUM_TIME_STATUS if unit.quick else unholdable)
+            continue
+        r = minimum_time_actuated(unit.reference, unit.eta0[i], unit.nu0[i], plant=unit.plant,
+                                  actuators=unit.actuators,
+                                  disturbance_scale=unit.disturbance_scale, tolerances=tol,
+                                  box_time_s=box, t_max=t_max, intervals=20,
+                                  all_guesses=False, ipopt={"max_iter": 200})
+        walls[i] = r.wall_time_s
+        if r.success:
+            times[i] = r.time_s
+            status.append("converged")
+        elif r.solution is None:
+            status.append(r.status)  # "not solved: ..." (beyond reach within t_max)
+        else:
+            status.append(f"not converged: {r.status}")
+        in_band[i] = r.replay_in_band
+        errors[i] = r.replay_error
+    nan = np.full(n, np.nan)
+    return UnitResult(index=unit.index, first=unit.first, settling_s=nan,
+                      settling_position_s=nan, settling_heading_s=nan, reaching_s=nan,
+                      diverged_at_s=nan, wall_time_s=time.perf_counter() - start,
+                      minimum_time=MinimumTimes(times, boxes, status, in_band, errors, walls))
+
+
+def _unholdable_heading(unit: WorkUnit, t_max: float) -> str:
+    """Why no run of ``unit`` can hold its heading band ("" if it may).
+
+    When the eq. 48 yaw moment exceeds the actuators' yaw capability at rest (each axis alone,
+    :func:`usv_control.analysis.actuated.capability`) at every instant of ``[0, t_max]``, the
+    heading cannot be held (docs/fixed_time.md): the study's ``actuators`` variant at x1.
+    """
+    from usv_control.analysis.minimum_time import capability_at_rest
+    from usv_sim.disturbance import PaperDisturbance
+
+    if unit.disturbance_scale == 0.0 or unit.actuators is None:
+        return ""
+    d = PaperDisturbance(unit.disturbance_scale)
+    least = min(abs(d.components(float(t))[2]) for t in np.linspace(0.0, t_max, 1001))
+    limit = float(capability_at_rest(unit.actuators)[2])
+    if least <= limit:
+        return ""
+    return (f"not solved: the disturbance's yaw moment (at least {least:.3g} N m over "
+            f"{t_max:g} s) exceeds the actuators' {limit:.3g} N m at every instant, so no run "
+            "can hold the heading band")
 
 
 class _LastExit:
@@ -342,6 +489,8 @@ def run_unit(unit: WorkUnit) -> UnitResult:
     sample outside the band (``0`` if never outside, ``+inf`` if outside at the horizon), the
     definition of :func:`usv_control.analysis.metrics.settling_time` on the control grid.
     """
+    if unit.minimum_time:
+        return _run_minimum_time_unit(unit)
     if unit.actuated:
         return _run_actuated_unit(unit)
     n = unit.size
@@ -582,7 +731,9 @@ def plan_units(spec: StudySpec) -> list[WorkUnit]:
     """Every work unit of the study, in a fixed order (independent of any executor).
 
     Each (group, controller) runs the first ``starts`` starts of the seed, cut into consecutive
-    slices of at most ``chunk`` vessels.
+    slices of at most ``chunk`` vessels. After them, each actuated variant's starts are cut the
+    same way into minimum-time units (:attr:`WorkUnit.minimum_time`), so that the other units
+    keep their indices.
     """
     if spec.chunk < 1:
         raise ValueError(f"chunk must be >= 1, got {spec.chunk}")
@@ -606,6 +757,21 @@ def plan_units(spec: StudySpec) -> list[WorkUnit]:
                                   horizon_s=horizon, control_period_s=period,
                                   step_s=spec.step_s, bands=spec.bands, exact=spec.exact,
                                   **extra))
+    for v in spec.variants:
+        if not v.actuated:
+            continue
+        chunk = v.chunk or spec.chunk
+        config = next(iter(v.controllers.values()))  # unused by a minimum-time unit
+        for first in range(0, v.starts, chunk):
+            part = starts.slice(first, min(first + chunk, v.starts))
+            units.append(WorkUnit(
+                group=v.name, kind=MINIMUM_TIME_KIND, index=len(units), first=first,
+                controller=config, plant=v.plant, disturbance_scale=v.disturbance_scale,
+                eta0=part.eta0, nu0=part.nu0, reference=spec.reference, horizon_s=v.horizon_s,
+                control_period_s=v.control_period_s or spec.control_period_s,
+                step_s=spec.step_s, bands=spec.bands, exact=spec.exact,
+                actuators=v.actuators, allocator=v.allocator,
+                allocator_actuators=v.allocator_actuators, minimum_time=True, quick=spec.quick))
     return units
 
 
@@ -623,6 +789,8 @@ class GroupResult:
         starts: The starts.
         settling_s, settling_position_s, settling_heading_s, reaching_s, diverged_at_s:
             As in :class:`UnitResult`, concatenated.
+        minimum_time: The time-optimal minimum time of each start (actuated variants; shared
+            by every controller of the group), None otherwise.
     """
 
     group: str
@@ -634,6 +802,7 @@ class GroupResult:
     settling_heading_s: np.ndarray
     reaching_s: np.ndarray
     diverged_at_s: np.ndarray
+    minimum_time: MinimumTimes | None = None
 
     @property
     def diverged(self) -> np.ndarray:
@@ -645,19 +814,30 @@ class GroupResult:
         return GroupResult(group, self.kind, self.horizon_s, self.starts.slice(0, n),
                            self.settling_s[:n], self.settling_position_s[:n],
                            self.settling_heading_s[:n], self.reaching_s[:n],
-                           self.diverged_at_s[:n])
+                           self.diverged_at_s[:n],
+                           None if self.minimum_time is None else self.minimum_time.slice(0, n))
 
 
 def collect(spec: StudySpec, units: Sequence[WorkUnit],
             results: Sequence[UnitResult]) -> dict[str, dict[str, GroupResult]]:
-    """Join unit results into ``{group: {kind: GroupResult}}`` (order of :meth:`groups`)."""
+    """Join unit results into ``{group: {kind: GroupResult}}`` (order of :meth:`groups`).
+
+    The minimum times of an actuated variant's minimum-time units go to every controller's
+    :attr:`GroupResult.minimum_time` of that group.
+    """
     if len(units) != len(results):
         raise ValueError(f"{len(units)} units but {len(results)} results")
     out: dict[str, dict[str, GroupResult]] = {}
     pending: dict[tuple[str, str], list[UnitResult]] = {}
+    minimum: dict[str, list[UnitResult]] = {}
     for unit, res in zip(units, results):
         if res.index != unit.index or res.size != unit.size:
             raise ValueError(f"result {res.index} does not belong to unit {unit.label}")
+        if unit.minimum_time:
+            if res.minimum_time is None:
+                raise ValueError(f"minimum-time unit {unit.label} returned no minimum times")
+            minimum.setdefault(unit.group, []).append(res)
+            continue
         pending.setdefault((unit.group, unit.kind), []).append(res)
     horizons = {(g[0], g[1]): g[6] for g in spec.groups()}
     counts = {(g[0], g[1]): g[5] for g in spec.groups()}
@@ -675,6 +855,11 @@ def collect(spec: StudySpec, units: Sequence[WorkUnit],
             settling_position_s=cat("settling_position_s"),
             settling_heading_s=cat("settling_heading_s"), reaching_s=cat("reaching_s"),
             diverged_at_s=cat("diverged_at_s"))
+    for group, parts in minimum.items():
+        parts.sort(key=lambda r: r.first)
+        joined = MinimumTimes.concatenate([r.minimum_time for r in parts])
+        for g in out.get(group, {}).values():
+            g.minimum_time = joined.slice(0, len(g.settling_s))
     for p in spec.sweep:
         primary = out.get(spec.primary.name, {}).get(spec.sweep_kind)
         if spec.reuses_primary(p) and primary is not None:
@@ -979,19 +1164,24 @@ def scaling_verdict(slopes: Mapping[str, tuple[float, int]],
 def saturation_verdict(variant: str, combined: Mapping[str, TimeSummary],
                        position: Mapping[str, TimeSummary], ratio: Mapping[str, np.ndarray],
                        bound_s: float, critical_error_m: float, what: str = "saturation",
-                       notes: Sequence[str] = ()) -> Verdict:
+                       notes: Sequence[str] = (), ratio_label: str = "settling/minimum time",
+                       critical_label: str = "the bang-bang minimum time") -> Verdict:
     """What saturation (or the actuator model) does to the fixed-time property.
 
     Args:
         variant: Name of the saturated variant.
         combined: Per controller, summary of the settling time (position and heading).
         position: Per controller, summary of the position settling time.
-        ratio: Per controller, position settling time over the minimum time of the settled runs.
+        ratio: Per controller, settling time over the minimum time of the settled runs
+            (position settling over the box bound, or, with the actuators, settling over the
+            time-optimal minimum time).
         bound_s: Eq. 24 bound [s].
         critical_error_m: Initial error beyond which the minimum time alone exceeds the bound.
         what: What limits the forces, for the claim (``saturation``, ``the real actuators``).
         notes: Extra statements placed after the minimum-time one (e.g. capability against
             the disturbance).
+        ratio_label: What ``ratio`` is, for the text.
+        critical_label: What ``critical_error_m`` comes from, for the text.
 
     SUPPORTED ("the property survives") only if every controller settles every start within the
     bound; PARTLY SUPPORTED if some controller does; NOT SUPPORTED otherwise.
@@ -999,13 +1189,13 @@ def saturation_verdict(variant: str, combined: Mapping[str, TimeSummary],
     claim = f"fixed-time under {what} ({variant})"
     ok = [k for k, s in combined.items()
           if s.runs and not s.diverged and not s.censored and s.above == 0]
-    parts = [f"the bang-bang minimum time alone exceeds {bound_s:.2f} s from "
+    parts = [f"{critical_label} alone exceeds {bound_s:.2f} s from "
              f"{critical_error_m:.3g} m on, so no law can keep the bound there", *notes]
     for kind, s in combined.items():
         p = position[kind]
         r = ratio.get(kind, np.zeros(0))
         r = r[np.isfinite(r)]
-        rtext = (f"settling/minimum time {np.min(r):.2f}–{np.max(r):.2f} (median "
+        rtext = (f"{ratio_label} {np.min(r):.2f}–{np.max(r):.2f} (median "
                  f"{np.median(r):.2f})" if r.size else "no settled run to compare")
         parts.append(f"{kind}: {s.censored} of {s.runs} not settled within "
                      f"{s.horizon_s:g} s (position alone {p.censored}), {s.diverged} diverged, "

@@ -197,24 +197,39 @@ def plot_histograms(variants: Mapping[str, Mapping[str, GroupResult]], path: Pat
 
 def plot_saturation_ratio(groups: Mapping[str, GroupResult],
                           minimum_time: Mapping[str, np.ndarray], path: Path,
-                          title: str) -> Path:
-    """Position settling time over the bang-bang minimum time vs initial error (log-log)."""
+                          title: str, box_time: Mapping[str, np.ndarray] | None = None) -> Path:
+    """Settling time over the minimum time vs initial error (log-log).
+
+    Without ``box_time``: position settling over ``minimum_time`` (a saturated variant's box
+    bound). With it (an actuated variant): settling (position and heading) over the
+    time-optimal ``minimum_time`` (filled; starts without one are left out), and position
+    settling over the capability-box lower bound ``box_time`` (hollow) beside it.
+    """
     fig, axes = _figure(1, 1, width=6.0, height=3.6)
     ax = axes[0, 0]
     d_all = []
     for kind, g in groups.items():
         tmin = minimum_time[kind]
-        ratio = g.settling_position_s / tmin
+        settling = g.settling_position_s if box_time is None else g.settling_s
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = settling / tmin
         d0 = g.starts.position_error_m
         d_all.append(d0)
         ok = np.isfinite(ratio) & (ratio > 0)
-        censored = np.isinf(g.settling_position_s) & ~g.diverged & (tmin > 0)
+        censored = np.isinf(settling) & ~g.diverged & (tmin > 0)
+        what = "" if box_time is None else ", time-optimal"
         ax.scatter(d0[ok], ratio[ok], s=8, color=_color(kind),
-                   label=f"{kind} ({ok.sum()} settled)")
+                   label=f"{kind} ({ok.sum()} settled{what})")
         if censored.any():  # at least horizon / minimum time
             ax.scatter(d0[censored], g.horizon_s / tmin[censored], s=14, marker="^",
                        facecolors="none", edgecolors=_color(kind),
                        label=f"{kind}: > {g.horizon_s:g} s ({censored.sum()}), at horizon/min")
+        if box_time is not None:
+            box = g.settling_position_s / box_time[kind]
+            fine = np.isfinite(box) & (box > 0)
+            ax.scatter(d0[fine], box[fine], s=10, marker="o", facecolors="none",
+                       edgecolors=_color(kind), alpha=0.5,
+                       label=f"{kind}: position over capability-box lower bound")
     ax.axhline(1.0, label="minimum time", **_BOUND)
     ax.set_xscale("log")
     ax.set_yscale("log")
@@ -223,7 +238,8 @@ def plot_saturation_ratio(groups: Mapping[str, GroupResult],
         ax.set_xlim(float(d.min()) / 1.5, float(d.max()) * 1.5)
     ax.grid(True, which="both", alpha=0.25)
     ax.set_xlabel("initial planar error [m]")
-    ax.set_ylabel("position settling / minimum time")
+    ax.set_ylabel("position settling / minimum time" if box_time is None
+                  else "settling / minimum time")
     ax.legend(fontsize=7)
     fig.suptitle(title)
     return _save(fig, path)
@@ -235,8 +251,9 @@ def plot_study(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]],
 
     ``settling_vs_error.png`` (primary variant), ``settling_vs_error_<variant>.png`` (the
     others), ``reaching_vs_error.png``, ``sweep.png`` (with a sweep), ``histograms.png`` and
-    ``saturation_ratio_<variant>.png`` (saturated and actuated variants; the minimum time of
-    an actuated one uses the actuators' capability).
+    ``saturation_ratio_<variant>.png`` (saturated and actuated variants; an actuated one's
+    ratio is to the time-optimal minimum time of each start, with the capability-box bound
+    beside it).
     """
     out_dir = Path(out_dir)
     bound = summary["bound_s"]["total"]
@@ -267,13 +284,21 @@ def plot_study(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]],
     for v in spec.variants:
         if not v.saturated or v.name not in groups:
             continue
-        tmin = {kind: group_minimum_time_s(g, spec.bands, v.limits, v.plant)
-                for kind, g in groups[v.name].items()}
+        box = {kind: group_minimum_time_s(g, spec.bands, v.limits, v.plant)
+               for kind, g in groups[v.name].items()}
         name = f"saturation_ratio_{v.name}.png"
-        limits = "actuator capability" if v.actuated else "saturation"
-        plot_saturation_ratio(groups[v.name], tmin, out_dir / name,
-                              f"{v.name}: settling over the bang-bang minimum time\n"
-                              f"({limits} [" + ", ".join(f"{x:.3g}" for x in v.limits)
-                              + "] N, N, N m)")
+        limits = ", ".join(f"{x:.3g}" for x in v.limits)
+        optimal = {kind: g.minimum_time.time_s for kind, g in groups[v.name].items()
+                   if g.minimum_time is not None}
+        if v.actuated and len(optimal) == len(box):
+            plot_saturation_ratio(groups[v.name], optimal, out_dir / name,
+                                  f"{v.name}: settling over the time-optimal minimum time\n"
+                                  f"(hollow: over the capability-box bound [{limits}] N, N, "
+                                  "N m)", box_time=box)
+        else:
+            what = "actuator capability" if v.actuated else "saturation"
+            plot_saturation_ratio(groups[v.name], box, out_dir / name,
+                                  f"{v.name}: settling over the bang-bang minimum time\n"
+                                  f"({what} [{limits}] N, N, N m)")
         names.append(name)
     return names

@@ -45,7 +45,8 @@ FTFOSMC_KINDS = ("rbf_ftfosmc", "ftfosmc")
 
 STARTS_COLUMNS = ("group", "controller", "start", "position_error_m", "heading_error_rad",
                   "u0", "v0", "r0", "status", "settling_s", "settling_position_s",
-                  "settling_heading_s", "reaching_s", "diverged_at_s", "minimum_time_s")
+                  "settling_heading_s", "reaching_s", "diverged_at_s", "minimum_time_s",
+                  "minimum_time_box_s", "minimum_time_status")
 
 
 def _bound_gains(spec: StudySpec):
@@ -69,7 +70,49 @@ def _summaries(g: GroupResult, bound_s: float, reach_bound_s: float) -> dict[str
 
 def _minimum_times(spec: StudySpec, g: GroupResult, saturation: Sequence[float],
                    plant: str) -> np.ndarray:
+    """The box bound per start (the saturation's, or the actuators' capability)."""
     return group_minimum_time_s(g, spec.bands, saturation, plant)
+
+
+def _ratio_stats(ratio: np.ndarray) -> dict[str, Any]:
+    finite = ratio[np.isfinite(ratio)]
+    return {"count": int(finite.size),
+            "min": float(np.min(finite)) if finite.size else None,
+            "median": float(np.median(finite)) if finite.size else None,
+            "max": float(np.max(finite)) if finite.size else None}
+
+
+def _optimal_ratio(g: GroupResult) -> np.ndarray:
+    """Settling time (position and heading) over the start's time-optimal minimum time.
+
+    NaN where the minimum time is not known (not converged, not solved) or the run did not
+    settle; the minimum time is that of entering both bands, so the numerator is the settling
+    time of both.
+    """
+    tmin = g.minimum_time.time_s
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(np.isfinite(tmin) & (tmin > 0), g.settling_s / tmin, np.nan)
+
+
+def _minimum_time_summary(m: Any, bound_s: float, error_m: np.ndarray) -> dict[str, Any]:
+    """Counts and figures of an actuated variant's time-optimal minimum times."""
+    t = m.time_s
+    ok = np.isfinite(t)
+    above = ok & (t > bound_s)
+    return {
+        "starts": int(t.size), "converged": int(ok.sum()),
+        "not_converged": int(sum(x.startswith("not converged") for x in m.status)),
+        "not_solved": int(sum(x.startswith("not solved") for x in m.status)),
+        "replay_outside": int(np.count_nonzero(ok & ~m.replay_in_band)),
+        "median_s": float(np.median(t[ok])) if ok.any() else None,
+        "min_s": float(np.min(t[ok])) if ok.any() else None,
+        "max_s": float(np.max(t[ok])) if ok.any() else None,
+        "over_box": _ratio_stats(np.where(ok & (m.box_s > 0), t / np.where(m.box_s > 0,
+                                                                            m.box_s, 1.0),
+                                          np.nan)),
+        "above_bound": int(above.sum()),
+        "above_bound_min_error_m": float(np.min(error_m[above])) if above.any() else None,
+    }
 
 
 def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -> dict:
@@ -103,14 +146,13 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
             row["slope_settling_s_per_decade"] = slope_per_decade(g.settling_s, d0)[0]
             row["slope_position_s_per_decade"] = slope_per_decade(g.settling_position_s, d0)[0]
             if v.saturated:
-                tmin = _minimum_times(spec, g, v.limits, v.plant)
-                ratio = g.settling_position_s / tmin
-                finite = ratio[np.isfinite(ratio)]
-                row["minimum_time_ratio"] = {
-                    "count": int(finite.size),
-                    "min": float(np.min(finite)) if finite.size else None,
-                    "median": float(np.median(finite)) if finite.size else None,
-                    "max": float(np.max(finite)) if finite.size else None}
+                box_ratio = _ratio_stats(g.settling_position_s
+                                         / _minimum_times(spec, g, v.limits, v.plant))
+                if v.actuated and g.minimum_time is not None:
+                    row["minimum_time_ratio"] = _ratio_stats(_optimal_ratio(g))
+                    row["minimum_time_box_ratio"] = box_ratio
+                else:
+                    row["minimum_time_ratio"] = box_ratio
             rows[kind] = row
         out_groups[v.name] = rows
     primary = spec.primary
@@ -137,8 +179,15 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
         a_xy, a_psi = plant_accelerations(v.plant, v.limits)
         critical = a_xy * bound_s**2 / 4.0  # 2 sqrt(d / a) = bound
         ratios = {}
+        optimal = None
         for kind, g in groups[v.name].items():
-            ratios[kind] = g.settling_position_s / _minimum_times(spec, g, v.limits, v.plant)
+            if v.actuated and g.minimum_time is not None:
+                ratios[kind] = _optimal_ratio(g)
+                optimal = _minimum_time_summary(g.minimum_time, bound_s,
+                                                g.starts.position_error_m)
+            else:
+                ratios[kind] = g.settling_position_s / _minimum_times(spec, g, v.limits,
+                                                                       v.plant)
         mean_yaw, peak_yaw = _disturbance_yaw(v.disturbance_scale, v.horizon_s)
         saturation[v.name] = {"a_xy_m_s2": a_xy, "a_psi_rad_s2": a_psi,
                               "critical_error_m": critical,
@@ -163,10 +212,16 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
                                 if mean_yaw > cap[2] else ""))
             else:
                 notes.append("no disturbance: only the actuators' limits and dynamics")
+            if optimal is not None:
+                saturation[v.name]["minimum_time"] = optimal
+                notes.append(_minimum_time_note(optimal, bound_s))
+        labels = ({"ratio_label": "settling/time-optimal minimum time",
+                   "critical_label": "the capability-box lower bound"}
+                  if optimal is not None else {})
         verdicts.append(saturation_verdict(
             v.name, {k: s["settling"] for k, s in kept[v.name].items()},
             {k: s["position"] for k, s in kept[v.name].items()}, ratios, bound_s, critical,
-            what="the real actuators" if v.actuated else "saturation", notes=notes))
+            what="the real actuators" if v.actuated else "saturation", notes=notes, **labels))
     sweep_rows = []
     for p in spec.sweep:
         g = groups.get(p.name, {}).get(spec.sweep_kind)
@@ -217,6 +272,25 @@ def evaluate(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]) -
         "verdicts_markdown": [v.markdown() for v in verdicts]})
 
 
+def _minimum_time_note(m: dict[str, Any], bound_s: float) -> str:
+    """One verdict note on an actuated variant's time-optimal minimum times."""
+    text = (f"the time-optimal minimum time (docs/minimum_time.md) converged for "
+            f"{m['converged']} of {m['starts']} starts ({m['not_converged']} not converged, "
+            f"{m['not_solved']} not solved: beyond reach within the horizon, or a --quick "
+            f"plan)")
+    if m["converged"]:
+        box = m["over_box"]
+        text += (f": {m['min_s']:.3g}-{m['max_s']:.3g} s (median {m['median_s']:.3g} s), "
+                 f"{box['min']:.2f}-{box['max']:.2f} times the capability-box bound (median "
+                 f"{box['median']:.2f}); above the {bound_s:.2f} s bound for "
+                 f"{m['above_bound']} of them"
+                 + (f" (from {m['above_bound_min_error_m']:.3g} m)" if m["above_bound"] else ""))
+        if m["replay_outside"]:
+            text += (f"; for {m['replay_outside']} the replay through the numpy plant ends "
+                     "outside twice the terminal set")
+    return text
+
+
 def _disturbance_yaw(scale: float, horizon_s: float) -> tuple[float, float]:
     """Mean and peak of the eq. 48 yaw moment over ``[0, horizon_s]`` at ``scale`` [N m]."""
     d = PaperDisturbance(scale)
@@ -248,24 +322,55 @@ def _texts(rows: list[dict[str, Any]], horizon_s: float) -> list[dict[str, Any]]
 
 def starts_rows(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]]
                 ) -> list[tuple]:
-    """One row per run, in :data:`STARTS_COLUMNS` order (``inf``: censored, ``nan``: none)."""
+    """One row per run, in :data:`STARTS_COLUMNS` order (``inf``: censored, ``nan``: none).
+
+    ``minimum_time_s`` is the start's time-optimal minimum time in an actuated variant (NaN
+    where it is not known: ``minimum_time_status`` says why) and the box bound in a saturated
+    one; ``minimum_time_box_s`` is the box bound (the capability's for the actuators).
+    """
     saturated = {v.name: v for v in spec.variants if v.saturated}
     rows = []
     for group, kinds in groups.items():
         for kind, g in kinds.items():
             v = saturated.get(group)
-            tmin = (_minimum_times(spec, g, v.limits, v.plant) if v is not None
-                    else np.full(len(g.settling_s), np.nan))
+            n = len(g.settling_s)
+            box = (_minimum_times(spec, g, v.limits, v.plant) if v is not None
+                   else np.full(n, np.nan))
+            if v is not None and v.actuated and g.minimum_time is not None:
+                tmin, why = g.minimum_time.time_s, g.minimum_time.status
+            else:
+                tmin, why = box, ["saturation box" if v is not None else ""] * n
             st = g.starts
-            for i in range(len(g.settling_s)):
+            for i in range(n):
                 status = ("diverged" if math.isfinite(g.diverged_at_s[i]) else
                           "censored" if math.isinf(g.settling_s[i]) else "settled")
                 rows.append((group, kind, i, float(st.position_error_m[i]),
                              float(st.heading_error_rad[i]), *map(float, st.nu0[i]), status,
                              float(g.settling_s[i]), float(g.settling_position_s[i]),
                              float(g.settling_heading_s[i]), float(g.reaching_s[i]),
-                             float(g.diverged_at_s[i]), float(tmin[i])))
+                             float(g.diverged_at_s[i]), float(tmin[i]), float(box[i]),
+                             why[i]))
     return rows
+
+
+def _minimum_time_paragraph(m: Mapping[str, Any], bound_s: float) -> str:
+    """The report's lines on an actuated variant's time-optimal minimum times."""
+    text = (f"Time-optimal minimum time per start (docs/minimum_time.md: hull, actuator model "
+            f"and servos, into the settling bands while moving with the reference; one "
+            f"optimal control problem per start, CasADi + IPOPT): converged for "
+            f"{m['converged']} of {m['starts']} starts, {m['not_converged']} did not converge "
+            f"and {m['not_solved']} were not solved (beyond reach within the horizon, or a "
+            f"--quick plan); their ratios are left out.")
+    if m["converged"]:
+        box = m["over_box"]
+        text += (f" Minimum time {m['min_s']:.2f}–{m['max_s']:.2f} s (median "
+                 f"{m['median_s']:.2f} s), {box['min']:.2f}–{box['max']:.2f} times the "
+                 f"capability-box lower bound (median {box['median']:.2f}); "
+                 f"{m['above_bound']} above the {bound_s:.2f} s bound.")
+        if m["replay_outside"]:
+            text += (f" For {m['replay_outside']} the replay of the optimal commands through "
+                     "the numpy plant ends outside twice the terminal set.")
+    return text
 
 
 def _t(x: Any) -> str:
@@ -380,19 +485,33 @@ def report_markdown(summary: Mapping[str, Any], figures: Sequence[str] = (),
             what = (f"the actuators' capability at rest [{lim}] N, N, N m (each axis alone, "
                     "`actuated.capability`: an optimistic box)" if sat["actuated"] else
                     f"|tau| <= [{lim}] N, N, N m")
+            box = "capability-box lower bound" if sat["actuated"] else "bang-bang time"
             lines.append(
                 f"**{vname}** (disturbance x{sat['disturbance_scale']:g}; {what}): largest "
                 f"accelerations at rest {sat['a_xy_m_s2']:.4f} m/s² (planar) and "
-                f"{sat['a_psi_rad_s2']:.4f} rad/s² (yaw); the rest-to-rest bang-bang time "
+                f"{sat['a_psi_rad_s2']:.4f} rad/s² (yaw); the rest-to-rest {box} "
                 f"2 sqrt(d / a) exceeds the eq. 24 bound beyond d = a T² / 4 = "
                 f"{sat['critical_error_m']:.3g} m.")
+            m = sat.get("minimum_time")
+            if m is not None:
+                lines += ["", _minimum_time_paragraph(m, summary["bound_s"]["total"])]
             lines.append("")
-            lines += ["| controller | settled (position) | position settling / minimum time: "
-                      "min | median | max |", "|---|---|---|---|---|"]
+            if m is None:
+                lines += ["| controller | settled (position) | position settling / minimum "
+                          "time: min | median | max |", "|---|---|---|---|---|"]
+            else:
+                lines += ["| controller | settled, with a minimum time | settling / "
+                          "time-optimal minimum time: min | median | max | position settling "
+                          "/ capability-box lower bound: min | median | max |",
+                          "|---|---|---|---|---|---|---|---|"]
             for kind, r in summary["groups"].get(vname, {}).items():
                 q = r.get("minimum_time_ratio") or {}
-                lines.append(f"| {kind} | {q.get('count', 0)} of {r['position']['runs']} | "
-                             f"{_t(q.get('min'))} | {_t(q.get('median'))} | {_t(q.get('max'))} |")
+                row = (f"| {kind} | {q.get('count', 0)} of {r['position']['runs']} | "
+                       f"{_t(q.get('min'))} | {_t(q.get('median'))} | {_t(q.get('max'))} |")
+                if m is not None:
+                    b = r.get("minimum_time_box_ratio") or {}
+                    row += f" {_t(b.get('min'))} | {_t(b.get('median'))} | {_t(b.get('max'))} |"
+                lines.append(row)
             lines.append("")
     if figures:
         lines += ["## Figures", ""] + [f"![{f}]({f})" for f in figures] + [""]

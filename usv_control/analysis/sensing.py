@@ -73,7 +73,8 @@ def simulate_sensed(controller: ControllerConfig, plant: CyberShip2Params, step_
                     duration_s: float, control_period_s: float,
                     sensor: SensorParams | None = None, observer: ObserverParams | None = None,
                     observer_model: CyberShip2Params | None = None, timeout_s: float = 0.5,
-                    name: str = "", progress: Callable[[str], None] | None = None
+                    name: str = "", progress: Callable[[str], None] | None = None,
+                    stop_when: Callable[[float, np.ndarray], bool] | None = None
                     ) -> SensedRun:
     """Run one closed loop of ``controller`` on what ``sensor`` (and the observer) deliver.
 
@@ -94,6 +95,8 @@ def simulate_sensed(controller: ControllerConfig, plant: CyberShip2Params, step_
         timeout_s: A state older than this [s] is stale: zero thrust, the law is not stepped.
         name: Run name (log and progress lines).
         progress: Called with a one-line status every 10 % (None: silent).
+        stop_when: Called after each control step with its time and the true tracking error
+            (heading wrapped); ``True`` ends the run there (None: runs ``duration_s``).
 
     Raises:
         ValueError: A pose-only sensor without an observer, or a period that is not a
@@ -179,7 +182,7 @@ def simulate_sensed(controller: ControllerConfig, plant: CyberShip2Params, step_
         if not np.isfinite(tau).all():
             diverged = t
             break
-        if k == steps:
+        if k == steps or (stop_when is not None and stop_when(t, error)):
             break
         if ekf is not None:
             ekf.add_wrench(t, tau, now=t)

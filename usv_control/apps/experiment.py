@@ -201,8 +201,10 @@ def write_outputs(scenario: Scenario, logs: list[RunLog], out_dir: str | Path,
 
     Shared by the offline experiment and the DDS demo (logs read back from bags).
     ``traces`` (run name -> ``(ActuatorTrace, RunSpec)``, actuated runs) adds the actuator
-    metrics per run (``actuators``, ``actuator_capability``, ``minimum_time_s``,
-    ``settling_ratio``, ``anti_windup``), one figure of
+    metrics per run (``actuators``, ``actuator_capability``, ``minimum_time_s`` (the
+    time-optimal manoeuvre's, or the box bound where it failed: ``minimum_time_source``),
+    ``minimum_time_box_s``, ``settling_ratio`` and ``settling_ratio_box``, ``anti_windup``),
+    one figure of
     the actuator commands per controller and the report's actuator section.
 
     Returns:
@@ -251,15 +253,26 @@ def _actuator_outputs(scenario: Scenario, logs: list[RunLog], traces: dict, resu
     first_trace, first_run = next(iter(traces.values()))
     limits = capability(first_run.actuators)
     by_name = {log.name: log for log in logs}
+    exp = scenario.experiment
     minimum = minimum_time_for(by_name[next(iter(traces))], first_run.simulator.parameter_set,
-                               limits)
+                               limits, reference_for(scenario), first_run.actuators,
+                               first_run.simulator.disturbance_scale, exp.position_band_m,
+                               exp.heading_band_rad, t_max=max(exp.duration_s, 10.0))
     variants, metrics = {}, {}
     for name, (trace, run) in traces.items():
         m = result[name]
         m["actuators"] = actuator_metrics(trace, run.actuators)
-        m["minimum_time_s"] = minimum
+        m["minimum_time_s"] = minimum.time_s
+        m["minimum_time_box_s"] = minimum.box_s
+        m["minimum_time_source"] = minimum.source
+        m["minimum_time_status"] = minimum.status
+        m["minimum_time_replay_error"] = (list(minimum.replay_error)
+                                          if minimum.replay_error is not None else None)
         ts = m.get("settling_time_s")
-        m["settling_ratio"] = ts / minimum if ts is not None and minimum > 0 else None
+        m["settling_ratio"] = (ts / minimum.time_s if ts is not None and minimum.time_s > 0
+                               else None)
+        m["settling_ratio_box"] = (ts / minimum.box_s if ts is not None and minimum.box_s > 0
+                                   else None)
         m["anti_windup"] = run.anti_windup
         m["actuator_capability"] = limits.tolist()
         variants[name] = (run.controller.kind, run.anti_windup)

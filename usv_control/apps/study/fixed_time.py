@@ -24,9 +24,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def describe(unit, result) -> str:
-    """A finished fixed-time unit: its runs, the censored and the diverged ones."""
+    """A finished fixed-time unit: its runs, the censored and the diverged ones.
+
+    A minimum-time unit: how many of its starts' time-optimal manoeuvres converged.
+    """
     import numpy as np
 
+    if result.minimum_time is not None:
+        m = result.minimum_time
+        converged = int(np.isfinite(m.time_s).sum())
+        return (f"{unit.label}: {unit.size} time-optimal manoeuvres, {converged} converged "
+                f"({result.wall_time_s:.1f} s)")
     diverged = int(np.isfinite(result.diverged_at_s).sum())
     censored = int(np.isinf(result.settling_s).sum())
     return (f"{unit.label}: {unit.size} runs, {censored} > {unit.horizon_s:g} s, {diverged} "
