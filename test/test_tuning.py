@@ -116,21 +116,25 @@ def test_a_start_is_scored_as_its_log_says(tmp_path):
     spec = load_tune(_tune_file(tmp_path, {**QUICK, "starts": 2}))
     unit = Unit(vessel_of(spec), spec.base, spec.search_starts[1], 1.5)
     score = evaluate_start(unit)
-    run = simulate_unit(unit)
-    t, e, tau = run.log.t, run.log.error, run.log.tau
+    whole = simulate_unit(unit, stop_settled=False).log
+    t, e = whole.t, whole.error
     # settling: the first sample after the last one outside either band, computed here by hand
-    outside = (np.hypot(e[:, 0], e[:, 1]) > 0.05) | (np.abs(e[:, 2]) > 0.05)
-    last_out = np.flatnonzero(outside)
-    ts = t[last_out[-1] + 1] if last_out.size else t[0]
-    assert score.settled == (ts <= 3.0 - 0.5)
-    if score.settled:
-        assert score.settling_s == ts and score.ratio == pytest.approx(ts / 1.5, rel=1e-12)
-
+    inside = (np.hypot(e[:, 0], e[:, 1]) <= 0.05) & (np.abs(e[:, 2]) <= 0.05)
+    outside = np.flatnonzero(~inside)
+    ts = t[outside[-1] + 1] if outside.size else t[0]
+    assert score.settled and ts <= 3.0 - 0.5  # this start settles, so the run stops early
+    assert score.settling_s == ts and score.ratio == pytest.approx(ts / 1.5, rel=1e-12)
+    # the run ended once it had held both bands for hold_s = 0.5 s, one step after
+    assert score.end_s == pytest.approx(ts + 0.5, abs=0.011) and score.end_s < 3.0
+    run = simulate_unit(unit).log
+    n = run.t.size
+    assert run.t[-1] == score.end_s and np.array_equal(run.tau, whole.tau[:n])  # a prefix
+    tau = whole.tau[:n]
     tv = sum(abs(tau[k + 1, i] - tau[k, i]) / (2.0 * lim)
-             for k in range(len(t) - 1) for i, lim in enumerate((10.0, 10.0, 5.0)))
-    assert score.roughness == pytest.approx(tv / 3.0, rel=1e-9)
+             for k in range(n - 1) for i, lim in enumerate((10.0, 10.0, 5.0)))
+    assert score.total_variation == pytest.approx(tv, rel=1e-9)
     sq = (tau**2).sum(axis=1)
-    assert score.effort == pytest.approx(np.trapezoid(sq, t) / 3.0, rel=1e-9)
+    assert score.energy == pytest.approx(np.trapezoid(sq, t[:n]), rel=1e-9)
     assert score.excess == 0.0 and np.abs(tau).max() <= 10.0  # clipped by the saturation
 
 
@@ -140,7 +144,9 @@ def test_a_start_that_never_settles_is_ranked_by_its_last_error(tmp_path):
                                            "heading_band_rad": 1e-6}))
     unit = Unit(vessel_of(spec), spec.base, spec.search_starts[1], 2.0)
     score = evaluate_start(unit)
-    e, t = simulate_unit(unit).log.error, simulate_unit(unit).log.t
+    log = simulate_unit(unit).log
+    e, t = log.error, log.t
+    assert t[-1] == pytest.approx(3.0)  # it never held the bands: the whole duration
     tail = t >= t[-1] - 0.5
     worst = np.maximum(np.hypot(e[tail, 0], e[tail, 1]), np.abs(e[tail, 2])) / 1e-6
     expected = (3.0 + 0.5 * math.log2(1.0 + math.sqrt(np.mean(worst**2)))) / 2.0
@@ -161,7 +167,7 @@ def test_a_sensed_start_runs_through_its_own_sensor_seed_and_noise(tmp_path):
                                            "sensor_noise_scale": [0.5, 2.0]}))
     a, b = spec.search_starts[1:3]
     assert a.sensor_seed != b.sensor_seed and 0.5 <= a.noise_scale <= 2.0
-    run = simulate_unit(Unit(vessel_of(spec), spec.base, a, None)).log
+    run = simulate_unit(Unit(vessel_of(spec), spec.base, a, None), stop_settled=False).log
     # the same loop built here from the preset, the start's seed and noise factor
     mocap = sensor_preset("lab_mocap")
     sensor = dataclasses.replace(mocap, seed=a.sensor_seed,
@@ -172,7 +178,8 @@ def test_a_sensed_start_runs_through_its_own_sensor_seed_and_noise(tmp_path):
                           ObserverParams()).log
     assert np.array_equal(run.eta, ref.eta) and np.array_equal(run.tau, ref.tau)
     exact = simulate_unit(Unit(dataclasses.replace(vessel_of(spec), sensor=None,
-                                                   observer=None), spec.base, a, None)).log
+                                                   observer=None), spec.base, a, None),
+                          stop_settled=False).log
     assert np.abs(exact.tau - run.tau).max() > 1e-3  # the sensor really is in the loop
 
 
@@ -315,3 +322,21 @@ def test_the_scenario_sensor_is_read_and_checked(tmp_path):
     bad.write_text(yaml.safe_dump(doc))
     with pytest.raises(ParamError, match="sensor.rate_hz"):
         load_scenario(bad)
+
+
+@pytest.mark.parametrize("sensed", [False, True])
+def test_an_early_end_is_a_prefix_of_the_whole_run(sensed):
+    """Actuated (the lab vessel) and sensed (motion capture, EKF) runs end once settled."""
+    import dataclasses
+
+    name = "vessel_mocap.yaml" if sensed else "lab_vessel.yaml"
+    spec = load_tune(ROOT / "config" / "scenarios" / name, quick=True)
+    vessel = dataclasses.replace(vessel_of(spec), duration_s=12.0, hold_s=1.0)
+    unit = Unit(vessel, spec.base, spec.search_starts[0], None)
+    early, whole = simulate_unit(unit), simulate_unit(unit, stop_settled=False)
+    n = early.log.t.size
+    assert early.log.t[-1] < 11.0  # it settled and held the bands for 1 s, then stopped
+    assert np.array_equal(early.log.eta, whole.log.eta[:n])
+    assert np.array_equal(early.commands, whole.commands[:n])
+    e = early.log.error[-101:]  # the last second: inside both bands
+    assert np.hypot(e[:, 0], e[:, 1]).max() <= 0.01 and np.abs(e[:, 2]).max() <= 0.01

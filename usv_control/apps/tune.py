@@ -183,7 +183,7 @@ def _best_run_figures(spec, base, picked, tmin, out, Unit, simulate_unit, vessel
     runs = {}
     for name, values in (("starting gains", base), ("chosen gains", picked)):
         runs[name] = simulate_unit(Unit(vessel, spec.controller(values), spec.search_starts[0],
-                                        tmin, name))
+                                        tmin, name), stop_settled=False)
     logs = [r.log for r in runs.values()]
     files = [p.name for p in plot_runs(logs, out, prefix="best_run_")]
     if spec.actuators is not None:

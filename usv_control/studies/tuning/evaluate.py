@@ -16,11 +16,15 @@ the actuator model for an actuated one; analytic reference, exact state) and sco
   of the two errors in units of their bands (a diverged run: ``E = 1e6``): every run that
   settles in time ranks before every one that does not, and among those that do not, the
   nearer the better, so the search has a slope to follow before anything settles;
-* ``roughness``: total variation of the commands per second of run, each command normalised by
-  its range (actuators: the five commands over their position range; body wrench: ``X, Y, N``
-  over the command limit, or per newton without one) [1/s];
-* ``effort``: mean square of the wrench that acted, ``(1/T) int tau^T tau dt`` [N^2];
+* ``total_variation``: the total variation of the commands over the run, each command
+  normalised by its range (actuators: the five commands over their position range; body
+  wrench: ``X, Y, N`` over twice the command limit, or per newton without one) [-];
+* ``energy``: ``int tau^T tau dt`` of the wrench that acted, over the run [N^2 s];
 * ``excess``: the largest command beyond its limit, as a fraction of the limit (0 within).
+
+A run ends once it has held both bands for ``hold_s`` (:class:`SettleWatch`), or at
+``duration_s``: what comes after says nothing more about the manoeuvre, and a tune's runs cost
+about half. Total variation and energy are therefore those of the manoeuvre and the hold.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from usv_control.analysis.actuated import ActuatorTrace, simulate_actuated
-from usv_control.analysis.batch import LogRecorder, simulate_batch
+from usv_control.analysis.batch import LogRecorder, RunComplete, simulate_batch
 from usv_control.analysis.metrics import settling_time
 from usv_control.analysis.runlog import RunLog
 from usv_control.analysis.sensing import simulate_sensed
@@ -46,8 +50,8 @@ from usv_sim.actuators import CyberShip2ActuatorParams
 from usv_sim.parameters import parameter_set
 from usv_sim.sensors import SensorParams
 
-__all__ = ["Simulated", "StartScore", "Unit", "Vessel", "evaluate_start", "scaled_lags",
-           "simulate_unit"]
+__all__ = ["SettleWatch", "Simulated", "StartScore", "Unit", "Vessel", "evaluate_start",
+           "scaled_lags", "simulate_unit"]
 
 
 @dataclass(frozen=True)
@@ -119,10 +123,11 @@ class StartScore:
         settling_s: Settling time [s] (inf if not settled).
         ratio: Settling over minimum time; for a run that never settled, the censored value
             of the module docstring.
-        roughness: Normalised total variation of the commands per second [1/s].
-        effort: Mean square of the acting wrench [N^2].
+        total_variation: Normalised total variation of the commands over the run.
+        energy: ``int tau^T tau dt`` of the acting wrench over the run [N^2 s].
         excess: Largest command beyond its limit, fraction of the limit.
         wall_s: Wall time of the run [s].
+        end_s: When the run ended [s] (settled and held, or its duration).
     """
 
     index: int
@@ -130,10 +135,11 @@ class StartScore:
     diverged: bool
     settling_s: float
     ratio: float
-    roughness: float
-    effort: float
+    total_variation: float
+    energy: float
     excess: float
     wall_s: float
+    end_s: float = math.nan
 
 
 def scaled_lags(actuators: CyberShip2ActuatorParams, factor: float
@@ -155,7 +161,7 @@ class Simulated:
         trace: The actuator trace of an actuated run (None for body wrench).
         commands: What was sent to the vessel, per control step: the actuator commands
             ``(K, 5)`` or the body wrench ``(K, 3)``.
-        span: Range of each command (the roughness normalisation).
+        span: Range of each command (the total variation's normalisation).
         acting: The wrench that acted on the hull, per control step ``(K, 3)`` [N, N, N m].
         excess: Largest command beyond its limit, fraction of the limit.
         diverged: The run diverged.
@@ -170,15 +176,60 @@ class Simulated:
     diverged: bool
 
 
-def simulate_unit(unit: Unit) -> Simulated:
-    """Run ``unit``'s closed loop (no scoring)."""
+class SettleWatch:
+    """``stop_when`` of a run: true once the error has stayed in both bands for ``hold_s``.
+
+    Args:
+        position_band_m: Band of the planar error norm [m].
+        heading_band_rad: Band of the heading error [rad].
+        hold_s: Time in the bands [s].
+    """
+
+    def __init__(self, position_band_m: float, heading_band_rad: float, hold_s: float) -> None:
+        self.bands = (position_band_m, heading_band_rad)
+        self.hold_s = hold_s
+        self.entered: float | None = None
+
+    def __call__(self, t: float, error: np.ndarray) -> bool:
+        """Whether the run can end at ``t`` with tracking error ``error`` (world NED)."""
+        inside = (math.hypot(float(error[0]), float(error[1])) <= self.bands[0]
+                  and abs(float(error[2])) <= self.bands[1])
+        if not inside:
+            self.entered = None
+            return False
+        if self.entered is None:
+            self.entered = t
+        return t - self.entered >= self.hold_s - 1e-9
+
+
+class _StopWhenSettled:
+    """A batch-runner recorder that ends the run when its :class:`SettleWatch` says so."""
+
+    def __init__(self, watch: SettleWatch) -> None:
+        self.watch = watch
+
+    def __call__(self, step) -> None:
+        if self.watch(step.t, step.state.error):
+            raise RunComplete
+
+
+def simulate_unit(unit: Unit, stop_settled: bool = True) -> Simulated:
+    """Run ``unit``'s closed loop (no scoring).
+
+    Args:
+        unit: The run.
+        stop_settled: End it once it has held the bands for ``hold_s`` (else it runs its
+            whole duration, e.g. for a figure).
+    """
     v, s = unit.vessel, unit.start
+    watch = (SettleWatch(v.position_band_m, v.heading_band_rad, v.hold_s) if stop_settled
+             else None)
     if v.actuators is not None:
         simulated = scaled_lags(v.actuators, s.lag_scale)
         log, trace, info = simulate_actuated(
             unit.controller, v.plant_set, v.step_s, s.disturbance_scale, s.eta0, s.nu0,
             v.reference, v.duration_s, v.control_period_s, simulated, v.allocator,
-            unit.label, None, v.allocator_actuators or v.actuators)
+            unit.label, None, v.allocator_actuators or v.actuators, stop_when=watch)
         span = np.asarray(simulated.upper) - np.asarray(simulated.lower)
         # the allocator's commands are within the actuators' limits by construction
         return Simulated(log, trace, trace.commands, span, trace.applied, 0.0,
@@ -190,7 +241,8 @@ def simulate_unit(unit: Unit) -> Simulated:
                                                            * s.noise_scale))
         sensed = simulate_sensed(unit.controller, parameter_set(v.plant_set), v.step_s,
                                  s.disturbance_scale, s.eta0, s.nu0, v.reference, v.duration_s,
-                                 v.control_period_s, sensor, v.observer, name=unit.label)
+                                 v.control_period_s, sensor, v.observer, name=unit.label,
+                                 stop_when=watch)
         log = sensed.log
         diverged = sensed.info.get("diverged_at_s") is not None
     else:
@@ -199,7 +251,9 @@ def simulate_unit(unit: Unit) -> Simulated:
         result = simulate_batch(unit.controller, parameter_set(v.plant_set), v.step_s,
                                 s.disturbance_scale, np.asarray(s.eta0, float),
                                 np.asarray(s.nu0, float), v.reference, v.duration_s,
-                                v.control_period_s, [recorder], None, unit.label)
+                                v.control_period_s,
+                                [recorder] + ([_StopWhenSettled(watch)] if watch else []),
+                                None, unit.label)
         log = recorder.log(unit.label)
         diverged = result.diverged_at_s is not None and bool(np.isfinite(result.diverged_at_s))
     limit = np.asarray(v.command_limit, dtype=float)
@@ -221,7 +275,8 @@ def evaluate_start(unit: Unit) -> StartScore:
     t = log.t
     if run.diverged or t.size < 2 or not np.isfinite(log.error).all():
         return StartScore(s.index, False, True, math.inf, _censored(unit, DIVERGED_ERROR),
-                          math.inf, math.inf, run.excess, time.perf_counter() - wall0)
+                          math.inf, math.inf, run.excess, time.perf_counter() - wall0,
+                          float(t[-1]) if t.size else 0.0)
     e = log.error
     ts_pos = settling_time(t, np.hypot(e[:, 0], e[:, 1]), v.position_band_m)
     ts_psi = settling_time(t, e[:, 2], v.heading_band_rad)
@@ -237,14 +292,13 @@ def evaluate_start(unit: Unit) -> StartScore:
         ratio = _censored(unit, float(np.sqrt(np.mean(worst**2))))
     if not settled:
         ts = math.inf
-    duration = float(t[-1] - t[0])
     commands = run.commands[np.isfinite(run.commands).all(axis=1)]
-    roughness = float((np.abs(np.diff(commands, axis=0)) / run.span).sum()) / duration
+    variation = float((np.abs(np.diff(commands, axis=0)) / run.span).sum())
     ok = np.isfinite(run.acting).all(axis=1)
     sq = np.sum(run.acting[ok] ** 2, axis=1)
-    effort = float(np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t[ok]))) / duration
-    return StartScore(s.index, settled, False, ts, ratio, roughness, effort, run.excess,
-                      time.perf_counter() - wall0)
+    energy = float(np.sum(0.5 * (sq[1:] + sq[:-1]) * np.diff(t[ok])))
+    return StartScore(s.index, settled, False, ts, ratio, variation, energy, run.excess,
+                      time.perf_counter() - wall0, float(t[-1]))
 
 
 #: The error (in band units) a diverged run is scored with.

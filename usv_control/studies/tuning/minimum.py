@@ -1,24 +1,32 @@
 """The minimum time of each start: what a tune's settling ratio divides by.
 
-* An actuated scenario: the capability-box bound of
-  :func:`usv_control.analysis.fixed_time.minimum_time_s` with the actuators' capability at
-  rest (a lower bound), computed once per start and kept in the study's storage.
+* An actuated scenario: the time-optimal manoeuvre through the actuators
+  (:func:`usv_control.analysis.minimum_time.minimum_time_actuated`, docs/minimum_time.md),
+  computed once per start and kept in the study's storage; where IPOPT does not converge, the
+  capability-box bound of :func:`usv_control.analysis.fixed_time.minimum_time_s` (a lower
+  bound) stands in, and the report says for how many starts.
 * A body-wrench scenario with force limits on all three axes: the box bound of those limits.
 * Without limits there is no minimum time: the objective is the settling time itself [s].
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
+import numpy as np
+
 from usv_control.analysis.actuated import capability
-from usv_control.analysis.fixed_time import max_accelerations, minimum_time_s
+from usv_control.analysis.minimum_time import (
+    TerminalTolerances,
+    capability_box_time,
+    minimum_time_actuated,
+)
 from usv_control.control.trajectories import Reference
+from usv_control.studies.tuning.evaluate import scaled_lags
 from usv_control.studies.tuning.spec import Start, TuneSpec
-from usv_sim.actuators import CyberShip2ActuatorParams
-from usv_sim.cybership2 import CyberShip2
-from usv_sim.parameters import parameter_set
+from usv_sim.actuators import CS2_ACTUATORS, CyberShip2ActuatorParams
 
 __all__ = ["MinimumTimeItem", "MinimumTimeResult", "kind_of", "minimum_time_items",
            "start_minimum_time"]
@@ -80,10 +88,17 @@ def minimum_time_items(spec: TuneSpec, starts: tuple[Start, ...]) -> list[Minimu
 def start_minimum_time(item: MinimumTimeItem) -> MinimumTimeResult:
     """The minimum time of one start: optimal through the actuators, else the box bound."""
     s = item.start
-    x_r = item.reference.sample(0.0).x_r
-    d = math.hypot(s.eta0[0] - x_r[0], s.eta0[1] - x_r[1])
-    dpsi = abs(math.remainder(s.eta0[2] - x_r[2], 2.0 * math.pi))
-    a_xy, a_psi = max_accelerations(CyberShip2(parameter_set(item.plant_set)).M, item.limits)
-    box = float(minimum_time_s(max(0.0, d - item.position_band_m),
-                               max(0.0, dpsi - item.heading_band_rad), a_xy, a_psi))
+    x_r0 = item.reference.sample(0.0).x_r
+    tol = dataclasses.replace(TerminalTolerances(), position_m=item.position_band_m,
+                              heading_rad=item.heading_band_rad)
+    box = capability_box_time(np.asarray(s.eta0), x_r0, item.plant_set,
+                              item.actuators or CS2_ACTUATORS, tol, limits=item.limits)
+    if item.actuators is None:
+        return MinimumTimeResult(box, "box", box)
+    sol = minimum_time_actuated(item.reference, s.eta0, s.nu0, plant=item.plant_set,
+                                actuators=scaled_lags(item.actuators, s.lag_scale),
+                                disturbance_scale=s.disturbance_scale, tolerances=tol,
+                                box_time_s=box)
+    if sol.success and math.isfinite(sol.time_s):
+        return MinimumTimeResult(float(sol.time_s), "optimal", box)
     return MinimumTimeResult(box, "box", box)

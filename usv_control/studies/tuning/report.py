@@ -124,12 +124,13 @@ def report_markdown(spec: TuneSpec, trials: Sequence, chosen, found: TrialScores
     lines += ["", f"## Pareto front ({len(front)} of {feasible} feasible trials, "
               f"{len(trials)} completed)", "",
               "Objectives, all minimised, means over the search starts: "
-              f"{ratio_minimum} (censored for a start that never settles), command roughness "
-              "(normalised total variation per second), effort (mean square wrench, N²). "
+              f"{ratio_minimum} (censored for a start that never settles), total variation of "
+              "the commands (normalised by their ranges), energy (∫τᵀτ dt, N² s), each run "
+              "ending once it has held the bands. "
               "Constraints (passed to the sampler): no start diverged, every start settled, "
               "no command beyond its limit.", "",
               "| trial | " + " | ".join(f"`{d.name}`" for d in spec.space)
-              + f" | {ratio_minimum} | roughness [1/s] | effort [N²] |",
+              + f" | {ratio_minimum} | total variation | energy [N² s] |",
               "|---|" + "---|" * (len(spec.space) + 3)]
     for t in front:
         mark = " **(chosen)**" if chosen is not None and t.number == chosen.number else ""
@@ -146,13 +147,13 @@ def report_markdown(spec: TuneSpec, trials: Sequence, chosen, found: TrialScores
         lines += [f"Trial {chosen.number}: the feasible front's best mean {ratio_minimum} is "
                   f"{_f(min(t.values[0] for t in front))}; the trials within "
                   f"{100 * st.smoothness_weight:g} % of it count as equally fast, and of those "
-                  f"trial {chosen.number} has the smoothest commands (roughness "
-                  f"{_f(chosen.values[1])}/s), then the least effort."]
+                  f"trial {chosen.number} has the smoothest commands (total variation "
+                  f"{_f(chosen.values[1])}), then the least energy."]
     minimum = "minimum" in minimum_kind
     unit = "" if minimum else " [s]"
     lines += ["", "## Found against held-out", "",
               f"| gains, starts | settled | mean {ratio_minimum}{unit} | median{unit} | "
-              f"worst settled{unit} | roughness [1/s] | effort [N²] |",
+              f"worst settled{unit} | total variation | energy [N² s] |",
               "|---|---|---|---|---|---|---|"]
     if found is not None:
         lines.append(_row("chosen, search starts", found, minimum))
@@ -180,7 +181,7 @@ def plot_front(trials: Sequence, chosen, path: Path, ratio_label: str) -> Path:
     front = {t.number for t in pareto_front(trials)}
     done = [t for t in trials if t.values is not None and max(t.values) < 1e8]
     ok = [all(c <= 0 for c in constraints_of(t)) for t in done]
-    labels = (ratio_label, "roughness [1/s]", "effort [N²]")
+    labels = (ratio_label, "total variation", "energy [N² s]")
     for ax, (i, j) in zip(axes, ((0, 1), (0, 2), (1, 2))):
         for feasible, style in ((False, {"marker": "x", "color": "0.6", "label": "infeasible"}),
                                 (True, {"marker": "o", "color": "C0", "label": "feasible",
@@ -218,7 +219,7 @@ def _plain_log_ticks(ax) -> None:
 
 
 def plot_held_out(held: Mapping[str, Sequence], path: Path, minimum: bool) -> Path:
-    """Per held-out start: settling (ratio) against roughness, chosen and starting gains."""
+    """Per held-out start: settling (ratio) against total variation, both gain settings."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -226,19 +227,19 @@ def plot_held_out(held: Mapping[str, Sequence], path: Path, minimum: bool) -> Pa
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     for k, (name, scores) in enumerate(held.items()):
-        x = np.array([s.roughness for s in scores], float)
+        x = np.array([s.total_variation for s in scores], float)
         y = np.array([s.ratio for s in scores], float)
         settled = np.array([s.settled for s in scores], bool)
         ax.scatter(x[settled], y[settled], color=f"C{k}", s=16, label=f"{name} (settled)")
         if (~settled).any():
             ax.scatter(x[~settled], y[~settled], color=f"C{k}", marker="^", s=22,
                        label=f"{name} (not settled: censored)")
-    ax.set_xlabel("command roughness [1/s]")
+    ax.set_xlabel("total variation of the commands (normalised)")
     ax.set_ylabel("settling / minimum time" if minimum else "settling time [s]")
     ax.set_xscale("log")
     _plain_log_ticks(ax)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.suptitle("held-out starts: settling against command roughness")
+    fig.suptitle("held-out starts: settling against the commands' total variation")
     fig.savefig(path, dpi=110)
     return path

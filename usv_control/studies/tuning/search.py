@@ -5,7 +5,8 @@ Every trial runs the law, with the gains the sampler proposes, from the same see
 or Dask), and scores it (:func:`trial_scores`):
 
 * objectives, all minimised: the mean settling ratio over the starts (a start that never
-  settles counts with its censored ratio), the mean command roughness, the mean effort;
+  settles counts with its censored ratio), the mean total variation of the commands, the
+  mean energy;
 * constraints, passed to the sampler as constraints (``<= 0`` is feasible), not folded into a
   penalty: the number of starts that diverged, the number that did not settle, the largest
   command beyond its limit.
@@ -39,7 +40,7 @@ __all__ = ["OBJECTIVES", "TrialScores", "choose", "completed", "constraints_of",
            "tune_evaluator", "vessel_of"]
 
 #: Objective names, in the order of the study's values.
-OBJECTIVES = ("settling_ratio", "roughness_per_s", "effort_n2")
+OBJECTIVES = ("settling_ratio", "total_variation", "energy_n2s")
 #: What a trial that ran nothing scores (finite: Optuna refuses NaN, and inf breaks TPE).
 WORST = 1e9
 #: Heartbeat of a running trial, and the silence after which it counts as failed [s].
@@ -51,7 +52,7 @@ class TrialScores:
     """The aggregate of one gain setting over a set of starts.
 
     Attributes:
-        values: ``(settling ratio, roughness, effort)``, the means over the starts.
+        values: ``(settling ratio, total variation, energy)``, the means over the starts.
         constraints: ``(diverged, not settled, excess)``; all ``<= 0``: feasible.
         settled: Starts that settled.
         count: Starts run.
@@ -114,8 +115,8 @@ def trial_scores(scores: Sequence[StartScore]) -> TrialScores:
     settled = sum(s.settled for s in scores)
     settled_ratios = [s.ratio for s in scores if s.settled]
     return TrialScores(
-        values=(min(float(ratios.mean()), WORST), mean([s.roughness for s in alive]),
-                mean([s.effort for s in alive])),
+        values=(min(float(ratios.mean()), WORST), mean([s.total_variation for s in alive]),
+                mean([s.energy for s in alive])),
         constraints=(float(diverged), float(len(scores) - settled - diverged),
                      float(max((s.excess for s in scores), default=0.0))),
         settled=settled, count=len(scores), median_ratio=float(np.median(ratios)),
@@ -261,8 +262,9 @@ def run_search(study, space: Sequence[Dimension], trials: int,
         scores = trial.user_attrs.get("scores")
         what = trial.user_attrs.get("refused") or (
             f"ratio {scores['values']['settling_ratio']:.3g} ({scores['settled']}/"
-            f"{scores['count']} settled), roughness {scores['values']['roughness_per_s']:.3g}"
-            f"/s, effort {scores['values']['effort_n2']:.3g} N^2" if scores else str(trial.state))
+            f"{scores['count']} settled), total variation "
+            f"{scores['values']['total_variation']:.3g}, energy "
+            f"{scores['values']['energy_n2s']:.3g} N^2 s" if scores else str(trial.state))
         best = choose(study, smoothness_weight)
         best_text = (f"chosen so far #{best.number} ratio {best.values[0]:.3g}"
                      if best is not None else "no feasible trial yet")
@@ -302,7 +304,7 @@ def choose(study_or_trials, smoothness_weight: float = 0.05):
 
     Settling first (what the tune is for): the trials whose mean settling ratio is within
     ``smoothness_weight`` (a fraction) of the front's best count as equally fast; of those the
-    smoothest (least roughness) is chosen, then the least effort.
+    smoothest (least total variation) is chosen, then the least energy.
     """
     trials = (completed(study_or_trials) if hasattr(study_or_trials, "get_trials")
               else list(study_or_trials))
