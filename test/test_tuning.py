@@ -340,3 +340,29 @@ def test_an_early_end_is_a_prefix_of_the_whole_run(sensed):
     assert np.array_equal(early.commands, whole.commands[:n])
     e = early.log.error[-101:]  # the last second: inside both bands
     assert np.hypot(e[:, 0], e[:, 1]).max() <= 0.01 and np.abs(e[:, 2]).max() <= 0.01
+
+
+def test_minimum_times_are_reused_only_for_the_same_starts(tmp_path):
+    from usv_control.studies.tuning.minimum import fingerprint, minimum_time_items
+
+    spec = load_tune(_tune_file(tmp_path, QUICK))
+    items = minimum_time_items(spec, spec.search_starts)
+    assert len(items) == 2 and fingerprint(items) == fingerprint(list(items))
+    other = load_tune(_tune_file(tmp_path, {**QUICK, "position_error_m": [0.02, 0.4]}, "b.yaml"))
+    assert fingerprint(minimum_time_items(other, other.search_starts)) != fingerprint(items)
+    # two laws tuned on one file with one storage: the second takes the first one's times
+    path = _tune_file(tmp_path, {**QUICK, "trials": 1, "parameters": None}, "c.yaml")
+    storage = f"sqlite:///{tmp_path / 'shared.db'}"
+    outs = []
+    for law in ("afntsmc", "nftsmc"):
+        done = subprocess.run(_usv("tune", str(path), "--controller", law, "--out",
+                                   str(tmp_path / law), "--storage", storage, "--workers", "1",
+                                   "--no-plots"), cwd=ROOT, capture_output=True, text=True,
+                              timeout=600)
+        assert done.returncode == 0, done.stderr[-2000:]
+        outs.append(done.stderr)
+    assert "minimum times of" in outs[0] and "from another study" not in outs[0]
+    assert "from another study" in outs[1] and "minimum times of" not in outs[1]
+    first = yaml.safe_load((tmp_path / "afntsmc" / "tune.json").read_text())
+    second = yaml.safe_load((tmp_path / "nftsmc" / "tune.json").read_text())
+    assert first["minimum_times"] == second["minimum_times"]

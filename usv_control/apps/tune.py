@@ -42,30 +42,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="no figures")
 
 
-def _minimum_times(spec, study, run, stream) -> tuple[list, list, str]:
-    """The search and held-out starts' minimum times, computed once and kept in the study."""
-    from usv_control.studies.tuning.minimum import kind_of, minimum_time_items, start_minimum_time
+def _minimum_times(spec, study, storage: str, run, stream) -> tuple[list, list, str]:
+    """The search and held-out starts' minimum times, computed once and kept in the study.
+
+    They depend only on the starts, the vessel and the reference: a study of the same
+    storage that has them for the same (fingerprint) lends them, e.g. the tune of another law
+    on the same file with a shared ``--storage``.
+    """
+    import optuna
+
+    from usv_control.studies.tuning.minimum import (
+        fingerprint,
+        kind_of,
+        minimum_time_items,
+        start_minimum_time,
+    )
 
     kind = kind_of(spec)
     if kind == "none":
         return ([None] * len(spec.search_starts), [None] * len(spec.held_out_starts),
                 "The scenario has no force limits, so there is no minimum time: the first "
                 "objective is the settling time itself [s].")
+    items = minimum_time_items(spec, spec.search_starts + spec.held_out_starts)
     key = "minimum_times"
+    digest = fingerprint(items)
     stored = study.user_attrs.get(key)
-    wanted = (len(spec.search_starts), len(spec.held_out_starts))
-    if not stored or (len(stored["search"]), len(stored["held_out"])) != wanted:
-        items = minimum_time_items(spec, spec.search_starts + spec.held_out_starts)
+    if not stored or stored.get("fingerprint") != digest:
+        stored = next((s.user_attrs[key] for s in optuna.get_all_study_summaries(
+            storage, include_best_trial=False)
+            if s.user_attrs.get(key, {}).get("fingerprint") == digest), None)
+        if stored is not None:
+            print("minimum times from another study of this storage", file=stream)
+    if not stored:
         print(f"minimum times of {len(items)} starts ({kind})...", file=stream, flush=True)
         t0 = time.perf_counter()
         results = run(start_minimum_time, items)
         n = len(spec.search_starts)
         stored = {"search": [r.time_s for r in results[:n]],
                   "held_out": [r.time_s for r in results[n:]],
-                  "kinds": [r.kind for r in results], "box": [r.box_s for r in results]}
-        study.set_user_attr(key, stored)
+                  "kinds": [r.kind for r in results], "box": [r.box_s for r in results],
+                  "fingerprint": digest}
         print(f"minimum times done in {time.perf_counter() - t0:.0f} s", file=stream,
               flush=True)
+    study.set_user_attr(key, stored)
     kinds = stored["kinds"]
     optimal = sum(k == "optimal" for k in kinds)
     if kind == "actuated":
@@ -118,7 +137,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"tune {spec.name}{' (quick)' if spec.quick else ''} on {executor.name}, "
               f"storage {storage}", file=stream, flush=True)
         study = open_study(spec.name, storage, spec.settings.seed, spec.settings.trials)
-        t_search, t_held, minimum_text = _minimum_times(spec, study, run_units, stream)
+        t_search, t_held, minimum_text = _minimum_times(spec, study, storage, run_units,
+                                                        stream)
         run_search(study, spec.space, spec.settings.trials,
                    tune_evaluator(spec, run_units, t_search), spec.settings.smoothness_weight,
                    stream, spec.name)

@@ -28,8 +28,8 @@ from usv_control.studies.tuning.evaluate import scaled_lags
 from usv_control.studies.tuning.spec import Start, TuneSpec
 from usv_sim.actuators import CS2_ACTUATORS, CyberShip2ActuatorParams
 
-__all__ = ["MinimumTimeItem", "MinimumTimeResult", "kind_of", "minimum_time_items",
-           "start_minimum_time"]
+__all__ = ["MinimumTimeItem", "MinimumTimeResult", "fingerprint", "kind_of",
+           "minimum_time_items", "start_minimum_time"]
 
 
 @dataclass(frozen=True)
@@ -102,3 +102,21 @@ def start_minimum_time(item: MinimumTimeItem) -> MinimumTimeResult:
     if sol.success and math.isfinite(sol.time_s):
         return MinimumTimeResult(float(sol.time_s), "optimal", box)
     return MinimumTimeResult(box, "box", box)
+
+
+def fingerprint(items: list[MinimumTimeItem]) -> str:
+    """A digest of what the minimum times of ``items`` depend on (to reuse stored ones).
+
+    The starts, the hull, the limits, the actuator set, the bands and the reference sampled
+    every second over a minute.
+    """
+    import hashlib
+
+    h = hashlib.sha256()
+    for item in items:
+        h.update(repr((item.start, item.plant_set, item.limits, item.actuators,
+                       item.position_band_m, item.heading_band_rad)).encode())
+    if items:
+        x_r, x_r_dot, _ = items[0].reference.sample_many(np.arange(0.0, 61.0))
+        h.update(np.ascontiguousarray(np.round(np.hstack((x_r, x_r_dot)), 12)).tobytes())
+    return h.hexdigest()
