@@ -228,9 +228,9 @@ def test_quick_study_end_to_end(tmp_path):
     out = tmp_path / "out"
     spec = load_sensing_study(STUDY, quick=True)
     runs = list(csv.DictReader((out / "runs.csv").open()))
-    # 2 controllers and the filtered variant x (ideal + nominal + 5 degraded levels)
-    assert len(runs) == 3 * (1 + 6)
-    assert "[21/21]" in proc.stderr and "ETA" in proc.stderr  # progress
+    # 2 controllers and the 2 RBF-FTFOSMC variants x (ideal + nominal + 5 degraded levels)
+    assert len(runs) == 4 * (1 + 6)
+    assert "[28/28]" in proc.stderr and "ETA" in proc.stderr  # progress
     results = json.loads((out / "results.json").read_text())
     summary = results["summary"]
     # the ideal run is the exact loop: the same settling time as a direct run

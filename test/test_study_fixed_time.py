@@ -9,6 +9,7 @@ import csv
 import json
 import math
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -40,6 +41,7 @@ from usv_control.analysis.fixed_time import (
 from usv_control.analysis.metrics import settling_time
 from usv_control.analysis.report import NOT_SUPPORTED, NOT_TESTABLE, PARTLY, SUPPORTED
 from usv_control.apps.study.executors import InlineExecutor, LocalExecutor
+from usv_control.config.scenario import load_scenario
 from usv_control.config.study import load_fixed_time_study
 from usv_control.control.bounds import total_time_bound
 from usv_control.params import ParamError
@@ -252,7 +254,11 @@ def test_actuated_unit_times_are_those_of_the_metrics_on_its_logged_runs():
     np.testing.assert_allclose(calm.limits, capability(CS2_ACTUATORS), rtol=1e-12)
     assert calm.limits[2] == pytest.approx(0.81, abs=0.01)  # docs/actuators.md#capability
     config = calm.controllers["afntsmc"]
-    assert config.common.anti_windup.value == "back_calculation"
+    # the lab vessel's working settings (controller_file: lab_vessel.yaml), not the study's
+    lab = load_scenario(STUDY.parent / "lab_vessel.yaml").controller("afntsmc")
+    assert config == lab and config.common.auxiliary_system
+    assert config.common.auxiliary_frequency != load_scenario(STUDY).controller(
+        "afntsmc").common.auxiliary_frequency
     assert tuple(config.common.saturation) == (12.0, 3.0, 2.0)
     tiny = dataclasses.replace(calm, starts=3, horizon_s=22.0, chunk=2,
                                controllers={"afntsmc": config})
@@ -267,7 +273,7 @@ def test_actuated_unit_times_are_those_of_the_metrics_on_its_logged_runs():
     assert min(u.index for u in minimum) > max(u.index for u in plan_units(spec)
                                                 if not u.minimum_time)
     assert units[0].control_period_s == pytest.approx(0.01)
-    # AFNTSMC from start 2's pose (0.137 m, 0.458 rad) at rest settles at about 17 s here
+    # AFNTSMC from start 2's pose (0.137 m, 0.458 rad) at rest settles within the 22 s
     unit = dataclasses.replace(units[1], nu0=np.zeros((1, 3)))
     res = run_unit(unit)
     log, _, info = simulate_actuated(config, unit.plant, unit.step_s, 0.0, unit.eta0[0],
@@ -281,7 +287,7 @@ def test_actuated_unit_times_are_those_of_the_metrics_on_its_logged_runs():
     for got, want in ((res.settling_position_s[0], pos), (res.settling_heading_s[0], hdg),
                       (res.reaching_s[0], reach)):
         assert got == (math.inf if want is None else want)
-    assert 10.0 < res.settling_s[0] < 22.0  # a finite time was compared
+    assert 1.0 < res.settling_s[0] < 22.0  # a finite time was compared
     assert res.settling_s[0] == max(pos, hdg) and np.isnan(res.diverged_at_s).all()
 
 
@@ -318,7 +324,8 @@ def test_local_processes_gather_in_item_order():
 # -------------------------------------------------------------------------- study file
 
 @pytest.mark.parametrize("old, new, message", [
-    ("        starts: 1000\n", "        starts: 0\n", "usv_study.variants.paper.starts"),
+    ("      paper:\n        starts: 1000\n", "      paper:\n        starts: 0\n",
+     "usv_study.variants.paper.starts"),
     ("      saturated:\n        starts: 150\n", "      saturated:\n        starts: 150\n"
      "        colour: red\n", "variants.saturated.colour: unknown parameter"),
     ("        disturbance_scale: 3.0\n        controllers: [rbf_ftfosmc, afntsmc, nftsmc]",
@@ -333,21 +340,29 @@ def test_local_processes_gather_in_item_order():
     ("    position_error_m: [0.01, 100.0]", "    position_error_m: [10.0, 1.0]",
      "position_error_m: min 10 > max 1"),
     ("      saturated:\n        starts: 150\n", "      saturated:\n        starts: 150\n"
-     "        control_rate_hz: 100.0\n",
-     "variants.saturated.control_rate_hz: only for a variant with actuators: true"),
-    ("        control_rate_hz: 100.0\n        anti_windup: back_calculation  #",
-     "        control_rate_hz: 300.0\n        anti_windup: back_calculation  #",
-     "variants.actuators_calm.control_rate_hz: the period"),
-    ("        anti_windup: back_calculation  #", "        anti_windup: clamp  #",
-     "variants.actuators_calm.anti_windup"),
+     "        anti_windup: freeze\n",
+     "variants.saturated.anti_windup: only for a variant with actuators: true"),
+    ("        control_rate_hz: 100.0\n        controller_file: lab_vessel.yaml\n"
+     "        disturbance_scale: 0.0",
+     "        control_rate_hz: 300.0\n        controller_file: lab_vessel.yaml\n"
+     "        disturbance_scale: 0.0", "variants.actuators_calm.control_rate_hz: the period"),
+    ("        controller_file: lab_vessel.yaml\n        disturbance_scale: 0.0",
+     "        controller_file: lab_vessel.yaml\n        anti_windup: clamp\n"
+     "        disturbance_scale: 0.0", "variants.actuators_calm.anti_windup"),
+    ("        controller_file: ../vessel.yaml", "        controller_file: ../nowhere.yaml",
+     "nowhere.yaml: scenario file not found"),
     ("      paper:\n        starts: 1000\n", "      paper:\n        starts: 1000\n"
      "        saturation: [2.0, 2.0, 1.5]\n", "must be unsaturated"),
 ])
 def test_bad_study_files_fail_with_one_line(tmp_path, old, new, message):
     text = STUDY.read_text()
     assert text.count(old) == 1, old
-    bad = tmp_path / "bad.yaml"
+    (tmp_path / "scenarios").mkdir()
+    bad = tmp_path / "scenarios" / "bad.yaml"
     bad.write_text(text.replace(old, new))
+    # the controller_file variants' files, at their places relative to the study file
+    shutil.copy(STUDY.parent / "lab_vessel.yaml", tmp_path / "scenarios")
+    shutil.copy(STUDY.parent.parent / "vessel.yaml", tmp_path)
     with pytest.raises(ParamError) as info:
         load_fixed_time_study(bad)
     assert message in str(info.value) and "\n" not in str(info.value)

@@ -156,28 +156,38 @@ usv_study:
       # the capability (8.1/11.3 N, 1.37 N, 0.81 N m). About 0.1 s of one core per simulated
       # second and run (docs/fixed_time.md#cost), so few starts (the first ones of the same
       # stream) in units of a few, and the two controllers with adaptive memory.
+      # The controllers run the lab vessel's working settings (its usv_controller section:
+      # the auxiliary system and the gains usv tune found, docs/practical.md); with the
+      # paper's Table 3 settings none of the 40 calm starts settled (docs/fixed_time.md).
       actuators_calm:
         actuators: true
         starts: 40
         horizon_s: 40.0
         control_rate_hz: 100.0
-        anti_windup: back_calculation  # the best mode of docs/actuators.md for RBF and K-hat
-        saturation: [12.0, 3.0, 2.0]
+        controller_file: lab_vessel.yaml
         disturbance_scale: 0.0
         chunk: 4
         controllers: [rbf_ftfosmc, afntsmc]  # NFTSMC misses the 0.01 rad band on these actuators
-        description: "CyberShip II actuators, no disturbance (the actuators alone)"
+        description: "CyberShip II actuators, no disturbance (the actuators alone), working settings"
       actuators:
         actuators: true
         starts: 20
         horizon_s: 20.0               # > the 15.86 s bound, so a censored run decides
         control_rate_hz: 100.0
-        anti_windup: back_calculation
-        saturation: [12.0, 3.0, 2.0]
+        controller_file: lab_vessel.yaml
         disturbance_scale: 1.0
         chunk: 4
         controllers: [rbf_ftfosmc, afntsmc]
-        description: "CyberShip II actuators, disturbance x1 (its 1.49 N m mean yaw moment > the 0.81 N m capability)"
+        description: "CyberShip II actuators, disturbance x1 (its 1.49 N m mean yaw moment > the 0.81 N m capability), working settings"
+      # The paper's plant and disturbance with a real boat's working settings (the laws'
+      # defaults: force limits 2/2/1.5, the auxiliary system, usv tune's gains; 100 Hz):
+      # the paper's setting diverges from 129 of 1000 starts, all beyond 6 m.
+      paper_working:
+        starts: 1000
+        control_rate_hz: 100.0
+        controller_file: ../vessel.yaml
+        controllers: [rbf_ftfosmc]
+        description: "the paper's plant and disturbance x1, a boat's working settings (limits [2 N, 2 N, 1.5 N m])"
     sweep:                            # eq. 24 bound vs worst settling, one gain at a time
       controller: rbf_ftfosmc
       gains: [alpha_r, beta_r, surface]   # surface: alpha_s and beta_s together

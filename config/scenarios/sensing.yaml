@@ -127,6 +127,11 @@ usv_study:
         controller: rbf_ftfosmc
         ftfosmc_options:
           reaching_filter_hz: 5.0     # ~5x the closed-loop bandwidth (settling ~2 s); docs/sensing_study.md
+      rbf_ftfosmc_working:            # the working gains of a real boat (the law's defaults,
+        controller: rbf_ftfosmc       # docs/practical.md), here without its force limits
+        ftfosmc: {alpha_s: 0.199, beta_s: 0.0843, alpha_r: 0.105, beta_r: 0.345}
+        ftfosmc_options: {reaching_filter_hz: 0.664}
+        rbf: {gain: 0.401}
     # one factor at a time; each list in order of degradation, the nominal level among them
     rate_hz: [1000.0, 100.0, 50.0, 20.0, 10.0]
     noise:                            # [position sigma m, heading sigma rad]

@@ -77,6 +77,9 @@ _VARIANT_KEYS = {
     "anti_windup": ParamSpec("anti_windup", "none", "controllers' anti-windup mode",
                              choices=tuple(m.value for m in AntiWindup)),
     "chunk": ParamSpec("chunk", 0, "starts per work unit (0: usv_study.chunk)", 0, 1e6),
+    "controller_file": ParamSpec("controller_file", "x", "the controllers' settings from the "
+                                 "usv_controller section of this scenario file (relative to "
+                                 "the study file), e.g. a vessel's working settings"),
     "controllers": None,  # a list of names, checked by _names
 }
 _SWEEP_KEYS = {
@@ -153,7 +156,7 @@ def _variants(scenario: Scenario, raw: Mapping[str, Any], controllers: tuple[str
             raise ParamError(f"{where}variants.{key}: expected a mapping of settings "
                              "(starts, horizon_s, plant, nominal_model, disturbance_scale, "
                              "saturation, controllers, description, actuators, "
-                             "control_rate_hz, anti_windup, chunk)")
+                             "control_rate_hz, anti_windup, chunk, controller_file)")
         by_name.setdefault(name, {})[field] = value
     if not by_name:
         raise ParamError(f"{where}variants: give at least one variant (the first is the "
@@ -166,14 +169,21 @@ def _variants(scenario: Scenario, raw: Mapping[str, Any], controllers: tuple[str
             kinds = _names(fields.pop("controllers"), controllers,
                            f"{where}variants.{name}.controllers")
         v = _check(_VARIANT_KEYS, fields, f"{where}variants.{name}.")
-        saturation = tuple(v.get("saturation", scenario.controller("rbf_ftfosmc")
+        laws = scenario  # whose usv_controller section the variant's controllers take
+        if "controller_file" in v:
+            source = Path(scenario.source or ".").parent / v["controller_file"]
+            try:
+                laws = load_scenario(source)
+            except ParamError as exc:
+                raise ParamError(f"{where}variants.{name}.controller_file: {exc}") from None
+        saturation = tuple(v.get("saturation", laws.controller("rbf_ftfosmc")
                                  .common.saturation))
         overrides: dict[str, Any] = {"saturation": list(saturation)}
         if "nominal_model" in v:
             overrides["nominal_model"] = v["nominal_model"]
         if "anti_windup" in v:
             overrides["anti_windup"] = v["anti_windup"]
-        configs = {kind: scenario.controller(kind, overrides) for kind in kinds}
+        configs = {kind: laws.controller(kind, overrides) for kind in kinds}
         plant = v.get("plant", sim.parameter_set)
         scale = v.get("disturbance_scale", sim.disturbance_scale)
         nominal = configs[kinds[0]].nominal_model
@@ -208,18 +218,17 @@ def _actuated(scenario: Scenario, v: Mapping[str, Any], where: str) -> dict[str,
     one); the capability is :func:`usv_control.analysis.actuated.capability` at rest.
     """
     rate = float(v.get("control_rate_hz", 0.0))
-    if not v.get("actuators", False):
-        for key in ("control_rate_hz", "anti_windup"):
-            if key in v:
-                raise ParamError(f"{where}{key}: only for a variant with actuators: true")
-        return {}
-    from usv_control.analysis.actuated import capability  # numpy and the QP only
-
     period = 1.0 / rate if rate > 0 else 1.0 / scenario.controller_node.rate_hz
     step = scenario.simulator.step_s
     if not math.isclose(round(period / step) * step, period, rel_tol=1e-9, abs_tol=1e-12):
         raise ParamError(f"{where}control_rate_hz: the period {period:g} s is not a multiple "
                          f"of usv_simulator.step_s {step:g} s")
+    if not v.get("actuators", False):
+        if "anti_windup" in v:
+            raise ParamError(f"{where}anti_windup: only for a variant with actuators: true")
+        return {"control_period_s": period} if rate > 0 else {}
+    from usv_control.analysis.actuated import capability  # numpy and the QP only
+
     weights, believed = ((scenario.allocator[1], scenario.allocator[2])
                          if scenario.allocator is not None else (None, None))
     actuators = scenario.simulator_actuators
