@@ -40,7 +40,9 @@ from usv_control.config.scenario import ReferencePipeline, load_scenario
 LAB = REPO / "config" / "scenarios" / "lab_vessel.yaml"
 SHORT = 3.0
 #: (controller, anti-windup mode, ROS_DOMAIN_ID, duration [s]: None = the scenario's lap)
-RUNS = [("rbf_ftfosmc", "back_calculation", 2, None), ("ftfosmc", "freeze", 3, SHORT)]
+#: both laws have adaptive memory the anti-windup acts on (RBF weights, AFNTSMC's adaptive gain);
+#: FTFOSMC has none (its surface integral is left alone by default), so freeze would change nothing
+RUNS = [("rbf_ftfosmc", "back_calculation", 2, None), ("afntsmc", "freeze", 3, SHORT)]
 
 
 def _scenario(kind: str, mode: str, duration: float | None = SHORT):

@@ -460,8 +460,13 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
     """The realtime configuration tracks the reference, judged in simulated time (stamps).
 
     However slowly this machine runs the realtime simulator, its states are whole 10 ms
-    periods apart in simulated time; the claim is about the error 5 s of simulated time
-    after the start, not about how many messages arrived in a wall-clock window.
+    periods apart in simulated time; the claim is about the error after 7 s of simulated
+    time, not about how many messages arrived in a wall-clock window. The offline twin of
+    this configuration (same start, gains, limits and disturbance, no transport) settles in
+    the 1 cm band at 3.96 s and stays under 3.3 mm after it; realtime adds what the wall
+    clock does (the reference runs on from the trajectory node's start before the first
+    command, commands arrive a scheduling delay late), so the bound leaves it 3 s more and
+    asks only that it converged and stayed converged (1 cm over the last second).
     """
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
@@ -479,8 +484,8 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
         nodes = [start(n, node_command(m, *(gate if m == CONTROLLER else ()), params_file=cfg))
                  for n, m in (("trajectory", TRAJECTORY), ("controller", CONTROLLER),
                               ("simulator", SIMULATOR))]
-        p.spin_until(lambda: len(errors) > 1 and _stamp(errors[-1]) - _stamp(errors[0]) >= 6.0,
-                     120, "6 s of simulated realtime control", nodes)
+        p.spin_until(lambda: len(errors) > 1 and _stamp(errors[-1]) - _stamp(errors[0]) >= 8.0,
+                     160, "8 s of simulated realtime control", nodes)
 
     def planar(m) -> float:
         return math.hypot(m.vector.x, m.vector.y)
@@ -489,8 +494,8 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
     steps = np.diff(ns) / 10_000_000  # in control periods (100 Hz)
     assert np.all(np.round(steps) >= 1) and np.allclose(steps, np.round(steps), atol=1e-4)
     assert planar(errors[0]) > 0.1  # starts off the path (origin 0.1, 0.1)
-    after_5s = [planar(m) for m, t in zip(errors, ns) if t - ns[0] >= 5_000_000_000]
-    assert len(after_5s) > 0 and max(after_5s) < 0.01  # and converges within 5 s
+    last = [planar(m) for m, t in zip(errors, ns) if t - ns[0] >= 7_000_000_000]
+    assert len(last) > 0 and max(last) < 0.01  # converged, and held it
 
 
 # ------------------------------------------------------------------ stopping by signal
