@@ -44,7 +44,7 @@ usv_controller:
     # The working settings of this vessel (docs/practical.md): what the actuators could not
     # deliver goes into the auxiliary system, not into the laws' memories; its filter and the
     # RBF-FTFOSMC and NFTSMC gains found by usv tune (the usv_tune section below, calm water,
-    # docs/tuning.md#the-lab-vessel); AFNTSMC keeps Table 3, which usv tune did not improve.
+    # docs/tuning.md#lab-vessel-on-its-actuators); AFNTSMC keeps Table 3, which usv tune did not improve.
     auxiliary_system: true
     auxiliary_frequency: 1.322
     auxiliary_damping: 0.578
@@ -160,7 +160,7 @@ usv_tune:
     disturbance_scale: [0.0, 0.0]
     actuator_lag_scale: [0.8, 1.25]
     # each law's space: its surface and reaching gains, what adapts, and the auxiliary
-    # system's filter, within ranges a model ship can use (docs/tuning.md#the-lab-vessel)
+    # system's filter, within ranges a model ship can use (docs/tuning.md#lab-vessel-on-its-actuators)
     rbf_ftfosmc:
       parameters: [ftfosmc.alpha_s, ftfosmc.beta_s, ftfosmc.alpha_r, ftfosmc.beta_r, rbf.gain,
                    auxiliary_frequency, auxiliary_damping]

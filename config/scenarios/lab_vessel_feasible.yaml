@@ -43,7 +43,7 @@ usv_controller:
     # The working settings of this vessel (docs/practical.md): what the actuators could not
     # deliver goes into the auxiliary system, not into the laws' memories; its filter and the
     # RBF-FTFOSMC and NFTSMC gains found by usv tune (the usv_tune section below, calm water,
-    # docs/tuning.md#the-lab-vessel); AFNTSMC keeps Table 3, which usv tune did not improve.
+    # docs/tuning.md#lab-vessel-on-its-actuators); AFNTSMC keeps Table 3, which usv tune did not improve.
     auxiliary_system: true
     auxiliary_frequency: 1.322
     auxiliary_damping: 0.578

@@ -145,6 +145,23 @@ def _section(doc: Mapping[str, Any], node: str, where: str) -> dict[str, Any]:
     return flatten(block.get("ros__parameters", {}) or {})
 
 
+def read_scenario_yaml(path: str | Path) -> Any:
+    """The parsed YAML of a scenario file, or a one-line ``ParamError`` naming the file.
+
+    Raises:
+        ParamError: The file is missing, or not YAML (with the line of the first problem).
+    """
+    path = Path(path)
+    try:
+        return yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ParamError(f"{path}: scenario file not found") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" (line {mark.line + 1})" if mark is not None else ""
+        raise ParamError(f"{path}: malformed YAML{at}") from None
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Parse and validate a scenario file; errors name the file and parameter.
 
@@ -153,14 +170,7 @@ def load_scenario(path: str | Path) -> Scenario:
             out-of-range value (the message gives the valid range).
     """
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParamError(f"{path}: scenario file not found") from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f" (line {mark.line + 1})" if mark is not None else ""
-        raise ParamError(f"{path}: malformed YAML{at}") from None
+    doc = read_scenario_yaml(path)
     if not isinstance(doc, Mapping):
         raise ParamError(f"{path}: expected a mapping of node sections")
     known = {"usv_simulator", "usv_trajectory", "usv_controller", "usv_experiment",

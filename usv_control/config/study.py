@@ -16,8 +16,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from usv_control.analysis.fixed_time import (
     Bands,
     StartSampling,
@@ -26,7 +24,12 @@ from usv_control.analysis.fixed_time import (
     Variant,
 )
 from usv_control.config.nodes import make_reference
-from usv_control.config.scenario import ReferencePipeline, Scenario, load_scenario
+from usv_control.config.scenario import (
+    ReferencePipeline,
+    Scenario,
+    load_scenario,
+    read_scenario_yaml,
+)
 from usv_control.control.bounds import total_time_bound
 from usv_control.control.controllers import CONTROLLER_NAMES
 from usv_control.control.controllers.base import AntiWindup
@@ -109,12 +112,7 @@ _QUICK_KEYS = {
 def study_section(path: str | Path, section: str = SECTION) -> dict[str, Any]:
     """The flattened ``section: ros__parameters:`` of a scenario file (``{}`` if absent)."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParamError(f"{path}: scenario file not found") from None
-    except yaml.YAMLError:
-        raise ParamError(f"{path}: malformed YAML") from None
+    doc = read_scenario_yaml(path)
     block = (doc or {}).get(section) if isinstance(doc, Mapping) else None
     if block is None:
         return {}

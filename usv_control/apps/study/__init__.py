@@ -15,6 +15,8 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from usv_control.studies.progress import clock_text
+
 __all__ = ["STUDIES", "Progress", "build_parser", "common_arguments", "run_units"]
 
 #: sub-command -> (module, one-line help)
@@ -27,10 +29,6 @@ STUDIES: dict[str, tuple[str, str]] = {
                 "dropouts and the observer, one factor at a time; figures and report.md"),
 }
 
-
-def _clock(seconds: float) -> str:
-    seconds = max(0, int(round(seconds)))
-    return f"{seconds // 60}:{seconds % 60:02d}"
 
 
 class Progress:
@@ -60,8 +58,8 @@ class Progress:
         eta = elapsed * (self.total - self.done) / max(self.done, 1e-9)
         width = len(str(len(self.units)))
         print(f"[{self.count:>{width}}/{len(self.units)}] "
-              f"{self.describe(self.units[index], result)} | elapsed {_clock(elapsed)}, "
-              f"ETA {_clock(eta)}", file=self.stream, flush=True)
+              f"{self.describe(self.units[index], result)} | elapsed {clock_text(elapsed)}, "
+              f"ETA {clock_text(eta)}", file=self.stream, flush=True)
 
 
 def run_units(args: argparse.Namespace, fn: Callable[[Any], Any], units: Sequence[Any],

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from usv_control.params import ParamError
+from usv_control.studies.progress import clock_text
 from usv_control.studies.tuning.evaluate import StartScore, Unit, Vessel, evaluate_start
 from usv_control.studies.tuning.space import Dimension, values_of
 from usv_control.studies.tuning.spec import Start, TuneSpec
@@ -269,7 +270,7 @@ def run_search(study, space: Sequence[Dimension], trials: int,
         best_text = (f"chosen so far #{best.number} ratio {best.values[0]:.3g}"
                      if best is not None else "no feasible trial yet")
         print(f"[trial {trial.number}, {done}/{trials}] {what} | {best_text} | elapsed "
-              f"{_clock(elapsed)}, ETA {_clock(rate * max(0, trials - done))}", file=stream,
+              f"{clock_text(elapsed)}, ETA {clock_text(rate * max(0, trials - done))}", file=stream,
               flush=True)
 
     study.optimize(objective, n_trials=3 * trials, callbacks=[
@@ -316,6 +317,3 @@ def choose(study_or_trials, smoothness_weight: float = 0.05):
     return min(near, key=lambda t: (t.values[1], t.values[2], t.number))
 
 
-def _clock(seconds: float) -> str:
-    seconds = max(0, int(round(seconds)))
-    return f"{seconds // 60}:{seconds % 60:02d}"

@@ -18,10 +18,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from usv_control.config.nodes import InputMode, make_reference
-from usv_control.config.scenario import Scenario, load_scenario
+from usv_control.config.scenario import Scenario, load_scenario, read_scenario_yaml
 from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.controllers import CONTROLLER_NAMES, ControllerConfig
 from usv_control.control.trajectories import Reference
@@ -179,12 +178,7 @@ class TuneSpec:
 def tune_section(path: str | Path) -> dict[str, Any]:
     """The flattened tune section of a scenario file (``{}`` if it has none)."""
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except FileNotFoundError:
-        raise ParamError(f"{path}: scenario file not found") from None
-    except yaml.YAMLError:
-        raise ParamError(f"{path}: malformed YAML") from None
+    doc = read_scenario_yaml(path)
     found = [name for name in SECTIONS if isinstance(doc, Mapping) and name in doc]
     if not found:
         return {}
