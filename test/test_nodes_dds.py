@@ -271,6 +271,65 @@ def test_controller_resets_on_a_non_finite_command(tmp_path: Path) -> None:
     assert "non-finite command" in ctl.text() and "Traceback" not in ctl.text()
 
 
+def test_an_absurd_command_is_clipped_counted_and_resets_the_law(tmp_path: Path) -> None:
+    """The paper's law (unlimited: nothing but the guard bounds it) given states 1 km off.
+
+    ``command_bound`` is set to a model ship's [50 N, 50 N, 20 N m]. Offline, the same law
+    computes an unsaturated command of more than 1e6 N there (checked below with the core law),
+    beyond ``absurd_factor`` (100) x the bound. The node must publish every command within the
+    bound (clipped to it, not zeroed), count the clipped ones and each absurd one
+    (``absurd_resets``), report an error, and command within the bound again near the path.
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus
+    from paper_config import paper_config
+
+    from usv_control.control.controllers import make_controller
+    from usv_msgs_py.odometry import odometry_from_state
+
+    far = (1000.0, -1000.0, 0.0)
+    law = make_controller(paper_config(), 0.02)
+    for k in range(3):
+        law.step(0.02 * k, np.array(far), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
+    assert np.abs(law.state.tau_unsaturated).max() > 1e6
+
+    bound = np.array([50.0, 50.0, 20.0])
+    with controller_harness(86, tmp_path, "-p", "trigger:=odometry", "-p", "rate_hz:=50.0",
+                            "-p", "diagnostics_period_s:=0.05",
+                            "-p", "command_bound:=[50.0, 50.0, 20.0]",
+                            "-p", "min_command_subscribers:=1") as harness:
+        p, ctl, cmds, diags, odom_pub, path_pub = harness
+        path_pub.publish(_path(p, 0.0, 60.0))
+        p.spin_until(lambda: "reference path" in ctl.text(), 30, "the path", [ctl])
+        _pass_start_gate(p, ctl, diags, odom_pub, 100.0)
+
+        def answer(k: int, eta) -> np.ndarray:
+            n = len(cmds)
+            odom_pub.publish(odometry_from_state(np.array(eta), np.zeros(3), 0.02 * k))
+            p.spin_until(lambda: len(cmds) > n, 30, f"the command for state {k}", [ctl])
+            return _tau(cmds[-1])
+
+        def level() -> bytes:
+            for array in reversed(diags):
+                for st in array.status:
+                    if "usv_controller" in st.name:
+                        return st.level
+            return b""
+
+        taus = [answer(k, far) for k in range(6)]
+        p.spin_until(lambda: _counter(diags, "absurd_resets") >= 1, 30, "absurd resets", [ctl])
+        assert level() == DiagnosticStatus.ERROR
+        assert all(np.all(np.abs(t) <= bound) for t in taus), taus
+        assert any(np.array_equal(np.abs(t), bound) for t in taus), taus  # clipped, not zeroed
+        recovered = [answer(6 + k, (0.05, -0.05, 0.1)) for k in range(5)]
+        assert np.isfinite(recovered).all() and np.any(recovered[-1] != 0)
+        assert all(np.all(np.abs(t) <= bound) for t in recovered), recovered
+        p.spin_until(lambda: _counter(diags, "steps") >= 11, 30, "the steps counted", [ctl])
+        assert _counter(diags, "clipped_commands") >= _counter(diags, "absurd_resets") >= 1
+        assert _counter(diags, "non_finite_commands") == 0
+        assert all(np.all(np.abs(_tau(w)) <= bound) for w in cmds)
+    assert "absurd command" in ctl.text() and "Traceback" not in ctl.text()
+
+
 # ---------------------------------------------------------------- simulator watchdog
 
 

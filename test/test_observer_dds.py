@@ -329,7 +329,7 @@ def test_observer_stops_after_the_measurement_timeout_and_the_controller_zeroes(
 
 
 def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Path) -> None:
-    """NaN, non-PSD covariances, future, too old, wrong frame: counted per reason, not fused.
+    """NaN, non-PSD covariances, future, too old, wrong frame, outliers: counted, not fused.
 
     The good poses are exact and at rest at ``(1, 2, 0.5)``; every bad one that carries numbers
     is 100 m away, so a leak into the filter would show in the published estimate, which must
@@ -356,6 +356,8 @@ def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Pat
         "asymmetric": ("rejected_bad_covariance", lambda t: _pose_msg(far, t, asymmetric)),
         "future": ("rejected_future", lambda t: _pose_msg(far, t + 5.0)),
         "too_old": ("rejected_too_old", lambda t: _pose_msg(far, t - 5.0)),
+        # a 50 m jump reported with the sensor's own 1 mm covariance (multipath, marker swap)
+        "outlier": ("rejected_outlier", lambda t: _pose_msg(truth + [50.0, -30.0, 0.0], t)),
     }
     cycles = 2
     expected: dict[str, int] = {}
@@ -400,7 +402,8 @@ def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Pat
                 and int(values.get("invalid_wrenches", -1)) == cycles
         _stream(p, publish_good, counted, "every bad input counted", [obs], 0.05)
         values = diagnostics_values(diags, "usv_observer")
-    for key in ("rejected_malformed", "rejected_numerical", "rejected_wrench_non_finite"):
+    for key in ("rejected_malformed", "rejected_numerical", "rejected_wrench_non_finite",
+                "lost_restarts", "implausible_position_jump", "implausible_speed"):
         assert values[key] == "0", key  # nothing counted under a wrong reason
     assert int(values["replays"]) >= cycles and values["health"] == "ok"
     assert int(values["non_finite_estimates"]) == 0
@@ -410,6 +413,52 @@ def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Pat
     assert np.abs(pose - truth[:2]).max() < 1e-3
     print({k: v for k, v in values.items() if k.startswith(("rejected", "invalid", "replays",
                                                                "accepted"))})
+
+
+def test_without_the_gate_an_outlier_is_caught_by_the_plausibility_check(tmp_path: Path
+                                                                         ) -> None:
+    """The gate off (``ekf.outlier_probability: 0``): three 50 m jumps with a 1 mm covariance
+    are fused and pull the filter metres away, the issue's failure. The node's last line (the
+    plausibility check) must keep every such estimate off ``odom``: no published pose more than
+    0.5 m from the truth, each caught counted as implausible, the filter restarted, and valid
+    output going on afterwards."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from nav_msgs.msg import Odometry
+
+    from usv_msgs_py.qos import ANALYSIS_QOS, DIAGNOSTICS_QOS
+
+    truth = np.array([1.0, 2.0, 0.5])
+    env = ros_env(87, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        obs = start("observer", node_command(OBSERVER, "-p", "diagnostics_period_s:=0.1",
+                                             "-p", "ekf.outlier_probability:=0.0",
+                                             params_file=None))
+        odom = p.record(Odometry, "odom", ANALYSIS_QOS)
+        diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        pose_pub = p.node.create_publisher(PoseWithCovarianceStamped, "pose", ANALYSIS_QOS)
+        p.spin_until(lambda: pose_pub.get_subscription_count() > 0, 30, "the observer", [obs])
+
+        def publish_good() -> None:
+            pose_pub.publish(_pose_msg(truth, _now(p)))
+
+        def caught() -> int:
+            values = diagnostics_values(diags, "usv_observer")
+            return sum(int(v) for k, v in values.items()
+                       if k.startswith("implausible_") or k == "non_finite_estimates")
+
+        _stream(p, publish_good, lambda: len(odom) > 5, "the first estimates", [obs], 0.05)
+        for n in range(3):
+            pose_pub.publish(_pose_msg(truth + [50.0, -30.0, 0.0], _now(p)))
+            _stream(p, publish_good, lambda n=n: caught() > n, f"outlier {n + 1} caught",
+                    [obs], 0.05)
+        count = len(odom)
+        _stream(p, publish_good, lambda: len(odom) > count + 5, "estimates again", [obs], 0.05)
+        values = diagnostics_values(diags, "usv_observer")
+    pose = np.array([[m.pose.pose.position.y, m.pose.pose.position.x] for m in odom])  # NED
+    assert np.hypot(*(pose - truth[:2]).T).max() < 0.5
+    assert caught() == 3 and values["rejected_outlier"] == "0"
+    assert np.abs(pose[-5:] - truth[:2]).max() < 1e-3
 
 
 # ------------------------------------------------------------------ bad parameters

@@ -58,7 +58,8 @@ class SensedRun:
         stepped: The controller was stepped (it had a fresh state) (K,).
         info: ``diverged_at_s``, ``wall_time_s``, ``first_state_s`` (first step with a state),
             sensor counts (``samples``, ``dropped``, ``delivered``), the observer's counts
-            (``accepted``, ``rejected``, ``reinitialisations``) and ``stale_steps``.
+            (``accepted``, ``rejected``, ``outliers``, ``reinitialisations``,
+            ``lost_restarts``) and ``stale_steps``.
     """
 
     log: RunLog
@@ -205,7 +206,9 @@ def simulate_sensed(controller: ControllerConfig, plant: CyberShip2Params, step_
                      "delivered": meter.delivered})
     if ekf is not None:
         info.update({"accepted": ekf.accepted, "rejected": sum(ekf.rejected.values()),
-                     "reinitialisations": ekf.reinitialisations})
+                     "outliers": ekf.rejected["outlier"],
+                     "reinitialisations": ekf.reinitialisations,
+                     "lost_restarts": ekf.lost_restarts})
     log = buffer.to_log(name, {"controller": law.name, "control_period_s": control_period_s,
                                "wall_time_s": wall, "diverged_at_s": diverged})
     n = len(log)

@@ -135,6 +135,13 @@ class ControllerNodeConfig:
                             "real vessel: commands start only when an operator activates")
     achieved_wrench_feedback: bool = param(False, "feed allocator/achieved_wrench back to the "
                                            "law's anti-windup (see anti_windup)")
+    command_bound: tuple[float, float, float] = param(
+        (1e4, 1e4, 1e4), "largest |X| N, |Y| N, |N| N m ever sent on cmd_wrench, whatever the "
+        "law computes (with finite saturation the smaller counts); set it for the vessel", 0.0,
+        1e9, open_low=True)
+    absurd_factor: float = param(100.0, "an unsaturated command beyond absurd_factor x "
+                                 "command_bound resets the law (its memories are nonsense)",
+                                 1.0, 1e9)
 
 
 class InputMode(enum.Enum):
@@ -288,6 +295,14 @@ class ObserverNodeConfig:
     world_frame: str = param("odom", "header.frame_id of the measurements and of odom (ENU)")
     body_frame: str = param("base_link", "child_frame_id of the odometry in and out (FLU)")
     diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
+    max_speed_m_s: float = param(10.0, "an estimate faster than this over ground is "
+                                 "implausible: not published, the filter restarts [m/s]", 0.0,
+                                 1000.0, open_low=True)
+    max_yaw_rate_rad_s: float = param(3.0, "an estimate turning faster than this is "
+                                      "implausible [rad/s]", 0.0, 100.0, open_low=True)
+    max_position_jump_m: float = param(1.0, "an estimate this much further from the previous "
+                                       "output than max_speed_m_s allows is implausible [m]",
+                                       0.0, 1e6, open_low=True)
 
 
 #: Prefix of the observer node's filter tuning (the fields of ``ObserverParams``).

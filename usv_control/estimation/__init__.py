@@ -12,13 +12,16 @@ from usv_control.estimation.observer import (
     Estimate,
     ObserverParams,
 )
+from usv_control.estimation.plausibility import PLAUSIBILITY_REASONS, PlausibilityCheck
 
 __all__ = [
     "MEASUREMENT_REASONS",
     "NX",
+    "PLAUSIBILITY_REASONS",
     "WRENCH_REASONS",
     "EkfObserver",
     "Estimate",
     "ObserverParams",
+    "PlausibilityCheck",
     "ProcessModel",
 ]

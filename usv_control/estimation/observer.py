@@ -24,7 +24,16 @@ Bad input is counted per reason in :attr:`EkfObserver.rejected` (measurements) a
 :attr:`EkfObserver.rejected_wrench`, and never reaches the estimate: ``non_finite`` (stamp,
 values or covariance), ``malformed`` (shapes), ``bad_covariance`` (not symmetric positive
 semi-definite), ``future`` (stamp later than ``now + future_tolerance_s``), ``too_old`` (before
-the retained history), ``numerical`` (the update would make the state non-finite).
+the retained history), ``numerical`` (the update would make the state non-finite), ``outlier``
+(the innovation gate below).
+
+Outliers. A measurement whose normalised innovation squared ``y^T S^-1 y`` (``S = H P H^T + R``:
+the predicted and the measured covariance) exceeds the chi-square quantile of its dimension at
+``outlier_probability`` is refused (a GNSS multipath fix, a swapped motion-capture marker: a
+50 m jump with a 1 mm covariance). ``lost_after_outliers`` such refusals in a row mean the filter
+has lost the vessel (or the vessel really was moved): the next measurement restarts it
+(:attr:`EkfObserver.lost_restarts`). A measurement fused late is gated against the prior at its
+stamp; measurements already fused are not gated again when a late one re-runs them.
 
 Heading: the innovation is wrapped to ``(-pi, pi]``; the state heading is continuous (not
 wrapped), like the plant's. Units SI; frames world NED and body FRD throughout.
@@ -38,6 +47,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.special import chdtri
 
 from usv_control.estimation.model import NX, ProcessModel
 from usv_control.params import param
@@ -48,7 +58,7 @@ __all__ = ["MEASUREMENT_REASONS", "WRENCH_REASONS", "EkfObserver", "Estimate", "
 
 #: Reasons a measurement is rejected (keys of :attr:`EkfObserver.rejected`).
 MEASUREMENT_REASONS = ("non_finite", "malformed", "bad_covariance", "future", "too_old",
-                       "numerical")
+                       "numerical", "outlier")
 #: Reasons a wrench is rejected (keys of :attr:`EkfObserver.rejected_wrench`).
 WRENCH_REASONS = ("non_finite", "malformed", "future", "too_old")
 
@@ -99,6 +109,17 @@ class ObserverParams:
                                          1.0, open_low=True)
     min_velocity_sigma: float = param(1e-4, "floor of the measured twist sigma [m/s, rad/s]",
                                       0.0, 1.0, open_low=True)
+    outlier_probability: float = param(1e-9, "chance that a measurement consistent with the "
+                                       "filter is refused as an outlier (chi-square gate on "
+                                       "the normalised innovation); 0: no gate", 0.0, 0.1)
+    lost_after_outliers: int = param(10, "outliers in a row after which the filter restarts "
+                                     "from the next measurement (lost)", 1, 1_000_000)
+
+    def gate(self, dimension: int) -> float:
+        """Largest normalised innovation squared accepted for a ``dimension``-vector (inf: none)."""
+        if self.outlier_probability == 0.0:
+            return math.inf
+        return float(chdtri(dimension, self.outlier_probability))
 
     def process_noise_density(self) -> np.ndarray:
         """Diagonal of the continuous white-noise density ``Qc`` (9,) in state units^2 / s."""
@@ -239,6 +260,8 @@ class EkfObserver:
         replays: Times the filter was re-run from an earlier posterior (late input).
         replayed_updates: Measurement updates done again by those re-runs.
         reinitialisations: Restarts from a measurement after an outage of ``reinit_after_s``.
+        consecutive_outliers: Measurements refused as outliers since the last fused one.
+        lost_restarts: Restarts after ``lost_after_outliers`` outliers in a row.
     """
 
     def __init__(self, params: ObserverParams | None = None,
@@ -250,6 +273,7 @@ class EkfObserver:
         self._floor = np.array([p.min_position_sigma_m, p.min_position_sigma_m,
                                 p.min_heading_sigma_rad, p.min_velocity_sigma,
                                 p.min_velocity_sigma, p.min_velocity_sigma]) ** 2
+        self._gates = {3: p.gate(3), 6: p.gate(6)}
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -270,6 +294,8 @@ class EkfObserver:
         self.replays = 0
         self.replayed_updates = 0
         self.reinitialisations = 0
+        self.consecutive_outliers = 0
+        self.lost_restarts = 0
         self._last_valid = -math.inf
         self._cursor: tuple[float, np.ndarray, np.ndarray] | None = None
 
@@ -460,18 +486,22 @@ class EkfObserver:
         stamp = float(stamp)
         z, R = zr
         ts = self._t
-        if not ts or stamp - ts[-1] > self.params.reinit_after_s:
-            if ts:
+        lost = self.consecutive_outliers >= self.params.lost_after_outliers
+        if not ts or stamp - ts[-1] > self.params.reinit_after_s or lost:
+            if lost:
+                self.lost_restarts += 1
+            elif ts:
                 self.reinitialisations += 1
+            self.consecutive_outliers = 0
             self._initialize_from(stamp, z, R)
             self._prune()
             return True
+        gate = self._gates[len(z)]
         if stamp >= ts[-1]:
             x, P = self._predict(self._x[-1], self._P[-1], ts[-1], stamp)
-            post = self._update(x, P, z, R)
-            if post is None:
-                self.rejected["numerical"] += 1
-                return False
+            post = self._update(x, P, z, R, gate)
+            if isinstance(post, str):
+                return self._refused(post)
             ts.append(stamp)
             self._x.append(post[0])
             self._P.append(post[1])
@@ -482,13 +512,22 @@ class EkfObserver:
             self._x.insert(i, self._x[i - 1])
             self._P.insert(i, self._P[i - 1])
             self._z.insert(i, (z, R))
-            if not self._rerun(i, new=i):
-                return False
+            refused = self._rerun(i, new=i, gate=gate)
+            if refused is not None:
+                return self._refused(refused)
+        self.consecutive_outliers = 0
         self.accepted += 1
         self._last_valid = max(self._last_valid, stamp)
         self._cursor = None
         self._prune()
         return True
+
+    def _refused(self, reason: str) -> bool:
+        """Count a measurement the update refused (``numerical`` or ``outlier``)."""
+        self.rejected[reason] += 1
+        if reason == "outlier":
+            self.consecutive_outliers += 1
+        return False
 
     def _initialize_from(self, stamp: float, z: np.ndarray, R: np.ndarray) -> None:
         """Start from the first valid measurement (pose, and twist if measured)."""
@@ -502,36 +541,41 @@ class EkfObserver:
         self.accepted += 1
         self._last_valid = max(self._last_valid, stamp)
 
-    def _rerun(self, start: int, new: int | None = None) -> bool:
+    def _rerun(self, start: int, new: int | None = None, gate: float = math.inf
+               ) -> str | None:
         """Recompute the posteriors of records ``start..`` from record ``start - 1``.
 
         Args:
             start: First record to recompute (>= 1).
             new: Index of a just-inserted measurement (its update is not a replay), if any.
+            gate: Innovation gate of the record ``new`` (the others were accepted already).
 
         Returns:
-            False if the record ``new`` (a just-inserted measurement) was dropped as numerical.
+            Why the record ``new`` was dropped (``numerical``, ``outlier``; not counted yet),
+            else None. Another record dropped as numerical is counted here.
         """
         if start >= len(self._t):
-            return True
+            return None
         self.replays += 1
         self._cursor = None
-        ok = True
+        refused = None
         ts, xs, Ps, zs = self._t, self._x, self._P, self._z
         i = max(start, 1)
         while i < len(ts):
             x, P = self._predict(xs[i - 1], Ps[i - 1], ts[i - 1], ts[i])
-            post = self._update(x, P, *zs[i])
-            if post is None:
-                self.rejected["numerical"] += 1
-                ok = ok and new != i
+            post = self._update(x, P, *zs[i], gate if new == i else math.inf)
+            if isinstance(post, str):
+                if new == i:
+                    refused, new = post, None
+                else:
+                    self.rejected[post] += 1
                 del ts[i], xs[i], Ps[i], zs[i]
                 continue
             xs[i], Ps[i] = post
             if new != i:
                 self.replayed_updates += 1
             i += 1
-        return ok
+        return refused
 
     def _prune(self) -> None:
         """Keep the records of the last ``history_s`` (plus the base just before them)."""
@@ -566,12 +610,14 @@ class EkfObserver:
 
     @staticmethod
     def _update(x: np.ndarray, P: np.ndarray, z: np.ndarray,
-                R: list[list[float]] | np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-        """Measurement update with ``H = [I_k 0]``; ``None`` if it is not finite.
+                R: list[list[float]] | np.ndarray, gate: float = math.inf
+                ) -> tuple[np.ndarray, np.ndarray] | str:
+        """Measurement update with ``H = [I_k 0]``, or why it is refused.
 
         ``R`` is the 3x3 pose covariance (nested lists) or the 6x6 pose-and-twist one (array).
-        The covariance update is ``P - K H P``, symmetrised; an update that leaves a variance
-        not positive (or anything non-finite) is refused.
+        The covariance update is ``P - K H P``, symmetrised. Refused: ``outlier`` when the
+        normalised innovation squared ``y^T S^-1 y`` exceeds ``gate``; ``numerical`` when the
+        update leaves a variance not positive or anything non-finite.
         """
         k = len(z)
         y = z - x[:k]
@@ -583,14 +629,20 @@ class EkfObserver:
             Si = _inverse3(((p00 + r00, p01 + r01, p02 + r02), (0.0, p11 + r11, p12 + r12),
                             (0.0, 0.0, p22 + r22)))
             if Si is None:
-                return None
+                return "numerical"
             Si = np.array(Si)
         else:
             S = P[:k, :k] + R
             try:
                 Si = np.linalg.inv(S)
             except np.linalg.LinAlgError:
-                return None
+                return "numerical"
+        Siy = Si @ y
+        nis = float(y @ Siy)
+        if not math.isfinite(nis):
+            return "numerical"
+        if nis > gate:
+            return "outlier"
         K = PHt @ Si
         x_new = x + K @ y
         P_new = P - K @ PHt.T
@@ -598,7 +650,7 @@ class EkfObserver:
         P_new *= 0.5
         if not (math.isfinite(float(x_new.sum()) + float(P_new.sum()))
                 and min(P_new.diagonal().tolist()) >= 0.0):
-            return None
+            return "numerical"
         return x_new, P_new
 
     # ------------------------------------------------------------------ output

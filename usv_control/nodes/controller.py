@@ -13,7 +13,11 @@ guards the inputs: invalid or stale odometry and invalid or ended paths are coun
 warned about (throttled), a non-finite command (or an overflow inside the law, e.g. from a
 finite but huge state) is never published: the law is reset and zero thrust sent, counted as
 ``non_finite_commands``; and the node commands zero thrust when it has had no valid state or
-reference for ``input_timeout_s``.
+reference for ``input_timeout_s``. Every command is bounded
+(:class:`usv_control.control.command_guard.CommandGuard`): never beyond ``command_bound`` (or
+the law's own ``saturation`` when smaller), clipped and counted as ``clipped_commands``; a law
+whose unsaturated command exceeds ``absurd_factor`` times the bound is reset
+(``absurd_resets``) and the clipped command is sent.
 
 Reference paths are taken in off the control thread: the subscription delivers raw CDR,
 which a thread of its own (:class:`_LatestWork`) decodes straight into arrays
@@ -50,6 +54,7 @@ from nav_msgs.msg import Odometry, Path
 from rclpy.clock import Clock, ClockType
 
 from usv_control.config.nodes import ControllerNodeConfig, Trigger, controller_node_param_specs
+from usv_control.control.command_guard import CommandGuard
 from usv_control.control.controllers import controller_config, make_controller
 from usv_control.control.trajectories import SampledReference
 from usv_control.nodes.common import (
@@ -153,6 +158,7 @@ class ControllerNode(ManagedNode):
         self.config: ControllerNodeConfig | None = None  # set by configure
         self.period = 0.0
         self._law = None
+        self._guard: CommandGuard | None = None
         self._active = False
         self._own_pubs: list = []
         self._own_subs: list = []
@@ -166,7 +172,8 @@ class ControllerNode(ManagedNode):
         self.counters = {"steps": 0, "fallback_steps": 0, "invalid_odometry": 0,
                          "duplicate_odometry": 0, "stale_odometry": 0, "invalid_path": 0,
                          "ended_path": 0, "overruns": 0, "resets": 0,
-                         "non_finite_commands": 0, "paths": 0, "activations": 0,
+                         "non_finite_commands": 0, "clipped_commands": 0,
+                         "absurd_resets": 0, "paths": 0, "activations": 0,
                          "achieved_wrenches": 0, "invalid_achieved": 0,
                          "deferred_steps": 0, "achieved_timeouts": 0}
         self._sync_achieved = False  # lockstep with feedback: a step waits for the answer
@@ -202,8 +209,12 @@ class ControllerNode(ManagedNode):
     # ------------------------------------------------------------------ configuration
 
     def _make_law(self, values: dict, period: float):
+        """The law of ``values`` and the guard of its commands (raises ParamError)."""
         law = {k: v for k, v in values.items() if k not in _NODE_KEYS}
-        return make_controller(controller_config(law, where="usv_controller."), period)
+        cfg = controller_config(law, where="usv_controller.")
+        guard = CommandGuard(cfg.common.saturation, values["command_bound"],
+                             values["absurd_factor"])
+        return make_controller(cfg, period), guard
 
     def _on_parameters(self, values: dict, changed: set[str]) -> None:
         """Validate a run-time change; a configured law is rebuilt from rest on new gains."""
@@ -212,7 +223,7 @@ class ControllerNode(ManagedNode):
             raise ParamError(f"usv_controller.{fixed[0]}: read at configure; change it while "
                              f"unconfigured (deactivate, cleanup, set, configure)")
         if self.config is not None and changed - _READ_AT_CONFIGURE - {"autostart"}:
-            self._law = self._make_law(values, self.period)  # raises on a bad combination
+            self._law, self._guard = self._make_law(values, self.period)  # raises if bad
             self.counters["resets"] += 1
             self.get_logger().warn("gains changed: controller state reset")
 
@@ -224,7 +235,7 @@ class ControllerNode(ManagedNode):
                        {k: v for k, v in values.items() if k in _NODE_KEYS},
                        where="usv_controller.")
         period = 1.0 / config.rate_hz
-        self._law = self._make_law(values, period)  # raises ParamError on a bad combination
+        self._law, self._guard = self._make_law(values, period)  # raises ParamError if bad
         self.config, self.period = config, period
         self._world_frame = config.world_frame  # for the intake thread, beyond a cleanup
         self._forget_inputs()
@@ -493,15 +504,29 @@ class ControllerNode(ManagedNode):
         ref = reference.sample(t)
         try:
             tau = self._law.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
+            raw = None if self._law.state is None else self._law.state.tau_unsaturated
         except ArithmeticError:  # e.g. a power of a huge (but finite) error overflows
-            tau = np.full(3, np.nan)
-        if not np.isfinite(tau).all():
+            tau, raw = np.full(3, np.nan), None
+        verdict = self._guard.check(tau, raw)
+        tau = verdict.tau
+        if verdict.clipped:
+            self.counters["clipped_commands"] += 1
+            self.get_logger().warn("command beyond command_bound: clipped",
+                                   throttle_duration_sec=2.0)
+        if verdict.reset == "non_finite":
             self.counters["non_finite_commands"] += 1
             self._law.reset()
             self._status = ("non-finite command: controller reset", DiagnosticStatus.ERROR)
             self.get_logger().error("controller produced a non-finite command; zero thrust "
                                     "and reset", throttle_duration_sec=2.0)
-            tau = _ZERO
+        elif verdict.reset == "absurd":
+            self.counters["absurd_resets"] += 1
+            self._law.reset()
+            self._status = ("absurd command: clipped, controller reset",
+                            DiagnosticStatus.ERROR)
+            self.get_logger().error(
+                f"controller computed an absurd command (beyond {self.config.absurd_factor:g} "
+                "x command_bound): sent clipped, controller reset", throttle_duration_sec=2.0)
         else:
             self._status = ("tracking", DiagnosticStatus.OK)
         self.counters["steps"] += 1

@@ -16,8 +16,11 @@ newest point ``k / publish_rate_hz`` of the node clock, so successive outputs ar
 apart however the timer jitters), so the sensor's latency is compensated and a controller
 stepping on ``odom`` sees the present. Bad input (refused by
 the message conversion, or by the filter: non-finite, covariance not symmetric positive
-semi-definite, stamped in the future or before the retained history) is counted per reason and
-never reaches the estimate. When the newest fused measurement is older than
+semi-definite, stamped in the future or before the retained history, an outlier by the
+filter's innovation gate) is counted per reason and never reaches the estimate. An estimate
+that is implausible (non-finite, faster than ``max_speed_m_s`` or ``max_yaw_rate_rad_s``, or a
+position jump: :mod:`usv_control.estimation.plausibility`) is never published: it is counted
+and the filter restarts from the next measurement. When the newest fused measurement is older than
 ``measurement_timeout_s`` the node stops publishing, so the controller's own input timeout sends
 zero thrust; it resumes with the next valid measurement. The node drives no actuator, so it is a
 plain (unmanaged) node.
@@ -45,10 +48,12 @@ from usv_control.config.nodes import (
 )
 from usv_control.estimation import (
     MEASUREMENT_REASONS,
+    PLAUSIBILITY_REASONS,
     WRENCH_REASONS,
     EkfObserver,
     Estimate,
     ObserverParams,
+    PlausibilityCheck,
 )
 from usv_control.nodes.common import ParameterSet, analysis_publisher, run_node
 from usv_control.params import build
@@ -91,10 +96,15 @@ class ObserverNode(Node):
         self._ekf_params = ekf
         self._model = parameter_set(values["nominal_model"])
         self.observer = EkfObserver(ekf, self._model)
+        self._plausible = PlausibilityCheck(cfg.max_speed_m_s, cfg.max_yaw_rate_rad_s,
+                                            cfg.max_position_jump_m)
+        self._epoch = self._restarts(self.observer)
         #: Counters of filters replaced after a non-finite estimate (kept in the totals).
         self._carried: dict[str, int] = {}
         self.counters = {"invalid_measurements": 0, "invalid_wrenches": 0, "wrenches": 0,
-                         "published": 0, "timeouts": 0, "non_finite_estimates": 0}
+                         "published": 0, "timeouts": 0, "non_finite_estimates": 0,
+                         **{f"implausible_{k}": 0 for k in PLAUSIBILITY_REASONS
+                            if k != "non_finite"}}
         self._seen_rejected = dict(self.observer.rejected)
         self._timed_out = False
         self._last_published = -math.inf
@@ -229,11 +239,19 @@ class ObserverNode(Node):
         if t <= self._last_published:
             return  # one estimate per stamp
         est = obs.estimate(t)
-        if not (np.isfinite(est.eta).all() and np.isfinite(est.nu).all()
-                and np.isfinite(est.covariance).all()):
-            self.counters["non_finite_estimates"] += 1
-            self.get_logger().error("non-finite estimate: filter restarted, not published",
-                                    throttle_duration_sec=2.0)
+        epoch = self._restarts(obs)
+        if epoch != self._epoch:  # the filter restarted: its first output may be anywhere
+            self._epoch = epoch
+            self._plausible.reset()
+        reason = self._plausible.check(t, est.eta, est.nu)
+        if reason is None and not np.isfinite(est.covariance).all():
+            reason = "non_finite"
+        if reason is not None:
+            key = ("non_finite_estimates" if reason == "non_finite"
+                   else f"implausible_{reason}")
+            self.counters[key] += 1
+            self.get_logger().error(f"implausible estimate ({reason}): not published, filter "
+                                    "restarted", throttle_duration_sec=2.0)
             self._restart_filter()
             return
         cfg = self.config
@@ -250,12 +268,20 @@ class ObserverNode(Node):
             self._carried[key] = self._carried.get(key, 0) + value
         self.observer = EkfObserver(self._ekf_params, self._model)
         self._seen_rejected = dict(self.observer.rejected)
+        self._plausible.reset()
+        self._epoch = self._restarts(self.observer)
+
+    @staticmethod
+    def _restarts(obs: EkfObserver) -> int:
+        """How often ``obs`` restarted from a measurement (after an outage or lost)."""
+        return obs.reinitialisations + obs.lost_restarts
 
     @staticmethod
     def _filter_counters(obs: EkfObserver) -> dict[str, int]:
         out = {"accepted": obs.accepted, "replays": obs.replays,
                "replayed_updates": obs.replayed_updates,
-               "reinitialisations": obs.reinitialisations}
+               "reinitialisations": obs.reinitialisations,
+               "lost_restarts": obs.lost_restarts}
         out.update({f"rejected_{k}": obs.rejected[k] for k in MEASUREMENT_REASONS})
         out.update({f"rejected_wrench_{k}": obs.rejected_wrench[k] for k in WRENCH_REASONS})
         return out
