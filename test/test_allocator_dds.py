@@ -308,3 +308,59 @@ def test_bad_actuator_limits_refused_in_one_line(tmp_path: Path) -> None:
         assert len(lines) == 1, err
         assert f"usv_{name}.actuators: actuator limits n_main_min < 0 < n_main_max" in lines[0]
         assert "Traceback" not in err
+
+
+def test_stale_odometry_is_allocated_at_zero_surge_speed(tmp_path: Path) -> None:
+    """Odometry that stopped is not trusted: the allocator then allocates at u = 0.
+
+    The probe sends one odometry at 0.5 m/s, a request right after it (fresh), lets the
+    odometry go stale (``odometry_timeout_s`` 0.3 s), and sends the same request again. The
+    published achieved wrench of each must be the CyberShip II force model (usv_sim) of the
+    published actuator command at the surge speed the node should have used: 0.5 m/s for the
+    first, 0 for the second (where the rudders give nothing), and the second is counted.
+    """
+    from geometry_msgs.msg import Wrench, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import JointState
+
+    from usv_msgs_py.odometry import odometry_from_state
+    from usv_msgs_py.qos import COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS, publisher_profile
+    from usv_msgs_py.wrench import wrench_from_tau
+
+    env = ros_env(85, tmp_path)
+    model = CyberShip2Actuators()
+    request = np.array([1.0, 0.3, 0.1])  # body FRD: sway and yaw want the rudders too
+    with processes(env, tmp_path) as start, probe(env) as p:
+        alloc = start("allocator", node_command(
+            ALLOCATOR, "-p", "autostart:=true", "-p", "diagnostics_period_s:=0.05",
+            "-p", "input_timeout_s:=30.0", "-p", "odometry_timeout_s:=0.3",
+            params_file=None))
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        commands = p.record(JointState, "actuator_commands", publisher_profile(COMMAND_QOS))
+        achieved = p.record(WrenchStamped, "allocator/achieved_wrench",
+                            publisher_profile(COMMAND_QOS))
+        odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_QOS)
+        wrench_pub = p.node.create_publisher(Wrench, "cmd_wrench", publisher_profile(COMMAND_QOS))
+        p.spin_until(lambda: odom_pub.get_subscription_count() > 0
+                     and wrench_pub.get_subscription_count() > 0, 30, "the allocator", [alloc])
+
+        def surge_seen() -> float:
+            return float(diagnostics_values(diags, "usv_allocator").get("surge_speed_m_s",
+                                                                          "nan"))
+        odom_pub.publish(odometry_from_state(np.zeros(3), np.array([0.5, 0.0, 0.0]), 0.0))
+        p.spin_until(lambda: surge_seen() == 0.5, 30, "the odometry taken", [alloc])
+        wrench_pub.publish(wrench_from_tau(request))
+        p.spin_until(lambda: len(achieved) == 1, 30, "the first answer", [alloc])
+        fresh_ok = int(diagnostics_values(diags, "usv_allocator")["stale_odometry"]) == 0
+        p.spin_for(0.5)  # pacing: the odometry is now older than 0.3 s
+        wrench_pub.publish(wrench_from_tau(request))
+        p.spin_until(lambda: len(achieved) == 2, 30, "the second answer", [alloc])
+        p.spin_until(lambda: diagnostics_values(diags, "usv_allocator").get("stale_odometry")
+                     == "1", 30, "the stale odometry counted", [alloc])
+    fresh, stale = (_cmd(m) for m in commands[:2])
+    np.testing.assert_allclose(_tau(achieved[0]), model.wrench(fresh, 0.5), atol=1e-9)
+    np.testing.assert_allclose(_tau(achieved[1]), model.wrench(stale, 0.0), atol=1e-9)
+    assert np.abs(model.wrench(stale, 0.5) - model.wrench(stale, 0.0)).max() > 1e-3
+    assert fresh_ok

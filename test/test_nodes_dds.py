@@ -382,6 +382,51 @@ def test_simulator_watchdog_zeros_thrust(tmp_path: Path) -> None:
     assert "zero thrust" in sim.text()
 
 
+def test_lockstep_simulator_gives_up_on_a_silent_recorder(tmp_path: Path) -> None:
+    """Backpressure on a recorder that stopped writing: bounded, then the loop runs on.
+
+    The probe is the commander (one zero wrench per state) and plays a recorder whose
+    ``usv_recorder/progress`` stays at 0 (it hung after its first message). With
+    ``max_recorder_lag`` 5 the simulator must hold the command that would put state 6 ahead;
+    after ``recorder_timeout_s`` (1 s of wall time without progress) it must say so and step
+    on: the states go past 1 s of simulated time (100 steps), which without the timeout they
+    never would. Nothing here is judged by how long anything took.
+    """
+    from std_msgs.msg import UInt64
+
+    from usv_control.nodes.recorder import PROGRESS_QOS
+
+    _, Wrench, _, Odometry, _ = _msgs()
+    COMMAND_QOS, _, ODOMETRY_QOS, _ = _qos()
+    env = ros_env(88, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        progress = p.node.create_publisher(UInt64, "usv_recorder/progress", PROGRESS_QOS)
+        cmd_pub = p.node.create_publisher(Wrench, "cmd_wrench", COMMAND_QOS)
+        stamps: list[float] = []
+
+        def on_odom(msg) -> None:
+            t = _stamp(msg)
+            if not stamps or t > stamps[-1]:
+                stamps.append(t)
+                cmd_pub.publish(Wrench())  # lockstep: each new state gets its command
+
+        p.node.create_subscription(Odometry, "odom", on_odom, ODOMETRY_QOS)
+        sim = start("simulator", node_command(
+            SIMULATOR, "-p", "mode:=lockstep", "-p", "odom_rate_hz:=100.0",
+            "-p", "max_recorder_lag:=5", "-p", "recorder_timeout_s:=1.0",
+            "-p", "watchdog_s:=30.0"))
+        deadline = time.monotonic() + 60
+        while not (stamps and stamps[-1] >= 1.0):  # generous: did it happen at all
+            assert time.monotonic() < deadline, f"stuck at {stamps[-1:]} s"
+            progress.publish(UInt64(data=0))
+            p.spin_for(0.05)
+            assert sim.proc.poll() is None, sim.text()[-2000:]
+    assert "waiting for the recorder at t = 0.050 s" in sim.text()  # it held state 5's command
+    assert stamps == sorted(stamps) and len(stamps) >= 100  # then stepped on, state by state
+    assert "the recorder reported nothing for 1 s" in sim.text()
+    assert "Traceback" not in sim.text()
+
+
 # ---------------------------------------------------- simulator restart, namespaces
 
 
@@ -488,6 +533,39 @@ def test_runtime_gain_changes_are_validated(tmp_path: Path) -> None:
         assert get_gain("ftfosmc.alpha_s") == pytest.approx(0.3)
         read_only = set_gain("rate_hz", 50.0)
         assert not read_only.successful
+
+
+def test_a_missing_achieved_wrench_is_waited_for_a_bounded_time(tmp_path: Path) -> None:
+    """Lockstep with achieved-wrench feedback, and an allocator that never answers.
+
+    The probe has a publisher on ``allocator/achieved_wrench`` (the controller's start gate
+    wants one) but sends nothing on it. The controller answers state 0; state 1 must wait for
+    the achieved wrench of command 0, and after ``input_timeout_s`` without it step anyway,
+    counting ``achieved_timeouts`` and warning: the loop never hangs on a dead allocator.
+    """
+    _, _, WrenchStamped, _, _ = _msgs()
+    COMMAND_QOS, _, _, _ = _qos()
+    with controller_harness(89, tmp_path, "-p", "trigger:=odometry", "-p", "rate_hz:=50.0",
+                            "-p", "achieved_wrench_feedback:=true", "-p",
+                            "input_timeout_s:=0.5", "-p", "diagnostics_period_s:=0.05",
+                            "-p", "min_command_subscribers:=1") as harness:
+        p, ctl, cmds, diags, odom_pub, path_pub = harness
+        achieved_pub = p.node.create_publisher(WrenchStamped, "allocator/achieved_wrench",
+                                               COMMAND_QOS)
+        path_pub.publish(_path(p, 0.0, 60.0))
+        p.spin_until(lambda: "reference path" in ctl.text(), 30, "the path", [ctl])
+        p.spin_until(lambda: achieved_pub.get_subscription_count() > 0, 30,
+                     "the achieved-wrench subscription", [ctl])
+        _pass_start_gate(p, ctl, diags, odom_pub, 100.0)
+        n = len(cmds)
+        odom_pub.publish(_odom(p, 0.0, (0.05, 0.0, 0.0)))
+        p.spin_until(lambda: len(cmds) > n, 30, "the command for state 0", [ctl])
+        odom_pub.publish(_odom(p, 0.02, (0.05, 0.0, 0.0)))
+        p.spin_until(lambda: len(cmds) > n + 1, 30, "the command for state 1", [ctl])
+        p.spin_until(lambda: _counter(diags, "achieved_timeouts") == 1, 30,
+                     "the timeout counted", [ctl])
+        assert _counter(diags, "deferred_steps") == 1 and _counter(diags, "steps") == 2
+    assert "no achieved wrench for the last command" in ctl.text()
 
 
 def test_odometry_trigger_answers_each_state_once(tmp_path: Path) -> None:

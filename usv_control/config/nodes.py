@@ -412,6 +412,10 @@ class AllocatorNodeConfig:
     lockstep: bool = param(False, "lockstep simulation: pair each request with the next new "
                            "odometry stamp (waiting for it), allocate at its surge speed over "
                            "the stamp gap and stamp the outputs with it (docs/nodes.md)")
+    odometry_timeout_s: float = param(0.5, "allocate at zero surge speed (no rudder lift "
+                                      "counted on) when the newest valid odometry arrived "
+                                      "longer ago than this [s, node clock]", 0.0, 60.0,
+                                      open_low=True)
 
 
 def allocator_param_specs() -> list[ParamSpec]:

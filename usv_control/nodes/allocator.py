@@ -21,7 +21,10 @@ messages and guards the inputs (docs/nodes.md#thrust-allocation-usv_allocator):
   own pace, however long the silence was), then zero, until requests resume (counted once per
   timeout in ``timeouts``);
 * the surge speed is the newest valid odometry's (0 before the first; invalid odometry is
-  counted and ignored).
+  counted and ignored). Odometry that stopped (none for ``odometry_timeout_s`` on the node
+  clock: a dead driver, a lost link) is not trusted: requests are then allocated at zero surge
+  speed, where the rudders give no lift, so no rudder force is counted on that a stopped or
+  slower vessel would not get; each such request is counted as ``stale_odometry``.
 
 Lockstep (``lockstep: true``, set by ``usv demo`` and ``usv bringup --mode lockstep``): DDS
 orders no two topics, so the newest odometry (or ``/clock``) when a request comes need not be
@@ -101,6 +104,7 @@ class AllocatorNode(ManagedNode):
         self._set_diagnostics_period(self._params.values["diagnostics_period_s"])
         self.counters = {"requests": 0, "feasible": 0, "infeasible": 0, "refused": 0,
                          "timeouts": 0, "commands": 0, "invalid_odometry": 0, "activations": 0,
+                         "stale_odometry": 0,
                          "held_requests": 0, "skipped_states": 0}
         self._lockstep = False
         self._states: deque[tuple[int, float]] = deque()  # lockstep: (stamp ns, u) unanswered
@@ -108,6 +112,7 @@ class AllocatorNode(ManagedNode):
         self._newest_state_ns: int | None = None  # lockstep: newest odometry stamp seen
         self._answered_ns: int | None = None  # lockstep: stamp of the last state answered
         self._u = 0.0                       # surge speed of the newest valid odometry [m/s]
+        self._odom_time: float | None = None  # node-clock time it arrived [s]
         self._command = _ZERO5.copy()       # the last command sent (core signs)
         self._last_command_time = 0.0       # node-clock time of that command [s]
         self._last_request: float | None = None
@@ -148,7 +153,7 @@ class AllocatorNode(ManagedNode):
         self._pubs = [self._cmd_pub, self._achieved_pub]
         self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odometry,
                                                   ODOMETRY_QOS)
-        self._u = 0.0
+        self._u, self._odom_time = 0.0, None
         self._set_diagnostics_period(config.diagnostics_period_s)
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
         self.get_logger().info(
@@ -216,6 +221,7 @@ class AllocatorNode(ManagedNode):
             self.get_logger().warn(f"ignoring odometry: {exc}", throttle_duration_sec=2.0)
             return
         self._u = float(nu[0])
+        self._odom_time = self._now()
         if not self._lockstep:
             return
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -255,7 +261,19 @@ class AllocatorNode(ManagedNode):
             self._requests.append(msg)
             self._serve()
             return
-        self._allocate(msg, self._u, self._window(now), now)
+        self._allocate(msg, self._surge_speed(now), self._window(now), now)
+
+    def _surge_speed(self, now: float) -> float:
+        """The newest odometry's surge speed [m/s], or 0 when it stopped (see the module text)."""
+        if self._odom_time is None:
+            return 0.0
+        if now - self._odom_time > self.config.odometry_timeout_s:
+            self.counters["stale_odometry"] += 1
+            self.get_logger().warn(
+                f"no odometry for {now - self._odom_time:.2f} s: allocating at zero surge "
+                "speed", throttle_duration_sec=2.0)
+            return 0.0
+        return self._u
 
     def _allocate(self, msg: Wrench, u: float, dt: float, now: float) -> None:
         """Allocate one request at surge speed ``u`` over ``dt`` [s]; publish, stamped ``now``."""

@@ -20,7 +20,11 @@ Recorder backpressure (``max_recorder_lag`` > 0, lockstep only): the simulator s
 on any of its ``progress_topics``), starts only once that topic has a publisher, and holds a
 command that would put the next state more than ``max_recorder_lag`` steps ahead of the
 recorder until the recorder reports it has caught up: the bag then holds every step whatever
-the CPU share of the recorder (no message changes; the steps are only delayed).
+the CPU share of the recorder (no message changes; the steps are only delayed). A recorder that
+reports no progress for ``recorder_timeout_s`` of wall time while a command is held (it died or
+hung) ends the backpressure: the simulator logs an error, counts it and runs on without waiting
+for the recorder again, so the stack never hangs on it (the bag then misses what the recorder
+did not write).
 
 Watchdog: when no command arrived for ``watchdog_s`` of wall time the thrust is zeroed (and in
 lockstep time advances at wall-clock pace with zero thrust until commands resume).
@@ -47,13 +51,14 @@ sensors in simulated time).
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -158,6 +163,13 @@ class SimulatorNode(Node):
                 "this many steps ahead of what the recorder reports on usv_recorder/progress "
                 "(0 = never wait for the recorder)", read_only=True,
                 integer_range=[IntegerRange(from_value=0, to_value=100000)])).value)
+        self.recorder_timeout_s = float(self.declare_parameter(
+            "recorder_timeout_s", 30.0, ParameterDescriptor(
+                description="lockstep backpressure: after this long [s, wall] holding a command "
+                "for a silent recorder, stop waiting for it (logged, counted)", read_only=True,
+                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=3600.0)])
+        ).value)
+        self.recorder_timeouts = 0  # backpressure given up on a silent recorder
         self._progress_sub = None
         if self.lockstep and self.max_recorder_lag > 0:
             from usv_control.nodes.recorder import PROGRESS_QOS
@@ -165,6 +177,7 @@ class SimulatorNode(Node):
             self._progress_sub = self.create_subscription(
                 UInt64, "usv_recorder/progress", self._on_recorder_progress, PROGRESS_QOS)
         self._recorded = 0      # what the recorder last reported (messages per topic)
+        self._progress_wall = -math.inf  # wall time the report last grew
         self._held = False      # lockstep: a command waits for the recorder
         self._held_since = 0.0
         self.holds = 0          # commands held for the recorder
@@ -349,7 +362,9 @@ class SimulatorNode(Node):
             + (f" ({self.slipped_s:.3f} s slipped)" if self.slipped_s else "") + ", "
             f"{round(self.sim.t / self.period) / wall:.1f} steps/s"
             + ("" if self._progress_sub is None else
-               f"; held {self.holds} commands for the recorder ({self.held_s:.3f} s)")
+               f"; held {self.holds} commands for the recorder ({self.held_s:.3f} s)"
+               + (f", gave up on it {self.recorder_timeouts} time(s)"
+                  if self.recorder_timeouts else ""))
             + ("" if self.sensor is None else
                f"; sensor: {self.sensor.samples} samples, {self.sensor.dropped} dropped"))
         self.exit_code = code  # run_node's spin loop ends after this callback
@@ -400,19 +415,30 @@ class SimulatorNode(Node):
 
     def _recorder_behind(self) -> bool:
         """Backpressure: the next state would be more than ``max_recorder_lag`` steps ahead."""
-        if self._progress_sub is None:
+        if self._progress_sub is None or self.recorder_timeouts:
             return False
         return round(self.sim.t / self.period) + 1 - self._recorded > self.max_recorder_lag
 
     def _on_recorder_progress(self, msg: UInt64) -> None:
+        if int(msg.data) > self._recorded:  # news: the recorder wrote more
+            self._progress_wall = self._wall_now()
         self._recorded = int(msg.data)
         if self._held and not self.done and not self._recorder_behind():
-            self._held = False
-            now = self._wall_now()
-            self.held_s += now - self._held_since
-            # the watchdog measures the commander's silence, not the recorder's
-            self._last_command_wall = now
-            self._step()
+            self._release()
+
+    def _release(self) -> None:
+        """Step with the held command (the recorder caught up, or was given up on)."""
+        self._held = False
+        now = self._wall_now()
+        self.held_s += now - self._held_since
+        # the watchdog measures the commander's silence, not the recorder's
+        self._last_command_wall = now
+        self._step()
+
+    def _recorder_silent(self, now: float) -> bool:
+        """A held command has waited ``recorder_timeout_s`` with the recorder's count still."""
+        last = max(self._held_since, self._progress_wall)
+        return self._held and now - last > self.recorder_timeout_s
 
     def _watchdog_expired(self, now: float) -> bool:
         last = self._last_command_wall
@@ -467,9 +493,17 @@ class SimulatorNode(Node):
                 self._wall_start = self._wall_now()
                 self._publish_state()
             return
+        now = self._wall_now()
+        if self._recorder_silent(now):
+            self.recorder_timeouts += 1
+            self.get_logger().error(
+                f"the recorder reported nothing for {self.recorder_timeout_s:g} s while a step "
+                f"waited for it (t = {self.sim.t:.3f} s, {self._recorded} messages per step "
+                "topic recorded): running on without waiting for it; the bag misses the rest")
+            self._release()
+            return
         if not self._awaiting:
             return
-        now = self._wall_now()
         if self._last_command_wall is None:
             if now - self._published_wall > 0.1:  # waiting for the controller to start
                 self._publish_state()
