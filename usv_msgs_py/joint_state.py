@@ -42,13 +42,11 @@ from sensor_msgs.msg import JointState
 
 from usv_msgs_py.conventions import InvalidMessage
 from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
+from usv_sim.actuators import ACTUATOR_NAMES  # joint names of (n1, n2, n3, delta1, delta2)
 
 __all__ = ["ACTUATOR_NAMES", "WIRE_SIGNS", "actuators_from_joint_state",
-           "joint_state_from_actuators"]
+           "faults_from_joint_state", "joint_state_from_actuators", "joint_state_from_faults"]
 
-#: Joint names of ``(n1, n2, n3, delta1, delta2)``, in that order.
-ACTUATOR_NAMES = ("port_propeller", "starboard_propeller", "bow_thruster", "port_rudder",
-                  "starboard_rudder")
 #: Wire value = sign * core value (FRD -> FLU: the sideways thrust and the rudder angles flip).
 WIRE_SIGNS = (1.0, 1.0, -1.0, -1.0, -1.0)
 #: ``True`` where the value is a joint velocity (propellers), ``False`` a position (rudders).
@@ -120,3 +118,48 @@ def actuators_from_joint_state(msg: JointState) -> tuple[np.ndarray, float]:
             raise InvalidMessage(f"non-finite {field} of {name}: {value}")
         out.append(sign * value + 0.0)
     return np.array(out), time_to_seconds(msg.header.stamp)
+
+
+def joint_state_from_faults(pinned: dict[int, float], stamp_s: float) -> JointState:
+    """The ``actuator_faults`` message: the failed units and the values they hold.
+
+    Args:
+        pinned: Index in ``(n1, n2, n3, delta1, delta2)`` -> the value the failed unit holds
+            (core signs; 0 for a unit switched off). ``{}``: every unit in service.
+        stamp_s: header stamp [s] (when the set changed).
+
+    Returns:
+        A ``sensor_msgs/JointState`` naming only the failed units, with the held velocity of
+        a propeller or position of a rudder in the wire signs (the other field NaN).
+    """
+    msg = JointState()
+    msg.header.stamp = seconds_to_time(stamp_s)
+    items = sorted(pinned.items())
+    msg.name = [ACTUATOR_NAMES[i] for i, _ in items]
+    wire = [(WIRE_SIGNS[i] * float(v) + 0.0, _IS_VELOCITY[i]) for i, v in items]
+    msg.velocity = [w if vel else _NAN for w, vel in wire]
+    msg.position = [_NAN if vel else w for w, vel in wire]
+    msg.effort = [_NAN] * len(items)
+    return msg
+
+
+def faults_from_joint_state(msg: JointState) -> dict[int, float]:
+    """Read an ``actuator_faults`` message (:func:`joint_state_from_faults`).
+
+    A failed unit whose held value is missing or not finite is taken as switched off (0).
+
+    Raises:
+        InvalidMessage: An unknown joint name, or one named twice.
+    """
+    out: dict[int, float] = {}
+    for k, name in enumerate(msg.name):
+        if name not in ACTUATOR_NAMES:
+            raise InvalidMessage(f"unknown actuator {name!r} in actuator_faults; valid: "
+                                 + ", ".join(ACTUATOR_NAMES))
+        i = ACTUATOR_NAMES.index(name)
+        if i in out:
+            raise InvalidMessage(f"actuator_faults names {name!r} twice")
+        array = msg.velocity if _IS_VELOCITY[i] else msg.position
+        value = float(array[k]) if k < len(array) else _NAN
+        out[i] = WIRE_SIGNS[i] * value + 0.0 if math.isfinite(value) else 0.0
+    return out

@@ -11,7 +11,7 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ["ANALYSIS_QOS", "CLOCK_QOS", "COMMAND_PUBLISHER_QOS", "COMMAND_QOS",
-           "DIAGNOSTICS_QOS", "MEASUREMENT_QOS", "ODOMETRY_PUBLISHER_QOS", "ODOMETRY_QOS",
+           "DIAGNOSTICS_QOS", "FAULTS_QOS", "MEASUREMENT_QOS", "ODOMETRY_PUBLISHER_QOS", "ODOMETRY_QOS",
            "PATH_QOS", "STREAM_HISTORY_DEPTH", "publisher_profile"]
 
 # Odometry (plant -> controller): small, frequent, latest wins. Keep-last 1 so that a
@@ -58,6 +58,10 @@ PATH_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
 )
+
+# Actuator faults (driver -> allocator): the current set of failed units, latched like the
+# path, so an allocator started or restarted after the report still gets it.
+FAULTS_QOS = PATH_QOS
 
 # Diagnostics (/diagnostics-style arrays and the Vector3Stamped debug topics): low rate,
 # every message is a separate report worth keeping, so a small queue (10, the depth

@@ -15,6 +15,10 @@ The force is held per step, not re-evaluated at each RK4 stage (docs/actuators.m
 simulator's actuator mode"): the servo state itself is advanced once per step, the force
 depends on ``u`` only weakly within one step, and so the hull is integrated by the very
 same code in both input modes. :attr:`tau` is always the wrench that acts from :attr:`t` on.
+
+Faults (:class:`usv_sim.faults.ActuatorFault`): from a fault's time on, the failed unit's
+servo is overridden after each step (``zero``: its command taken as zero; ``stuck``: held at
+its value at the fault; ``drift``: moved at the drift rate), whatever it is commanded.
 """
 
 from __future__ import annotations
@@ -25,6 +29,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from usv_sim.actuators import ActuatorServos, CyberShip2ActuatorParams, CyberShip2Actuators
+from usv_sim.faults import ActuatorFault, FaultKind
 from usv_sim.simulation import VesselSimulation
 
 __all__ = ["ActuatedSimulation"]
@@ -38,6 +43,7 @@ class ActuatedSimulation:
         params: Actuator figures, limits and dynamics (default
             :data:`usv_sim.actuators.CS2_ACTUATORS`).
         initial: Initial actuator values (default: all at rest).
+        faults: Actuator faults (see the module text).
 
     Attributes:
         sim: The wrapped hull simulation.
@@ -46,7 +52,8 @@ class ActuatedSimulation:
     """
 
     def __init__(self, sim: VesselSimulation, params: CyberShip2ActuatorParams | None = None,
-                 initial: Sequence[float] | np.ndarray | None = None) -> None:
+                 initial: Sequence[float] | np.ndarray | None = None,
+                 faults: Sequence[ActuatorFault] = ()) -> None:
         if sim.batch is not None:
             raise ValueError("ActuatedSimulation drives one vessel, not a batch")
         self.sim = sim
@@ -56,6 +63,8 @@ class ActuatedSimulation:
         self._lo, self._hi = self.model.params.lower, self.model.params.upper
         self.command = np.zeros(5)
         self._tau = self.model.wrench(self.servos.values, float(self.sim.nu[0]))
+        self.faults = tuple(faults)
+        self._stuck: dict[int, float] = {}  # value of each stuck unit at its fault
 
     # ------------------------------------------------------------------ the hull's view
     @property
@@ -111,6 +120,7 @@ class ActuatedSimulation:
         """Hull back to its initial state, actuators to their initial values, command zero."""
         self.sim.reset()
         self.servos.reset(self._initial)
+        self._stuck = {}
         self.command = np.zeros(5)
         self._tau = self.model.wrench(self.servos.values, float(self.sim.nu[0]))
 
@@ -133,9 +143,39 @@ class ActuatedSimulation:
             raise ValueError(f"{duration_s} s is not a multiple of the step {h} s")
         sim, servos, model, command = self.sim, self.servos, self.model, self.command.tolist()
         tau = self._tau
+        faults = self.faults
         for _ in range(n):
+            t0 = sim.t
             sim.step_under(tau)
-            tau = model.wrench(servos.follow(command, h), float(sim.nu[0]))
+            if faults:
+                values = self._faulted_step(t0, command, h)
+            else:
+                values = servos.follow(command, h)
+            tau = model.wrench(values, float(sim.nu[0]))
             if not math.isfinite(tau[0] + tau[1] + tau[2]):  # diverged: see ``healthy``
                 break
         self._tau = tau
+
+    def active_faults(self, t: float | None = None) -> list[ActuatorFault]:
+        """The faults in effect at ``t`` [s] (default: now)."""
+        t = self.sim.t if t is None else t
+        return [f for f in self.faults if t >= f.at_s - 1e-12]
+
+    def _faulted_step(self, t0: float, command: list[float], h: float) -> list[float]:
+        """One servo step from ``t0`` with the faults in effect then."""
+        active = self.active_faults(t0)
+        command = list(command)
+        for f in active:
+            if f.kind is FaultKind.ZERO:
+                command[f.index] = 0.0
+            elif f.kind is FaultKind.STUCK and f.index not in self._stuck:
+                self._stuck[f.index] = self.servos.values[f.index]
+        before = self.servos.values.tolist()
+        values = self.servos.follow(command, h)
+        for f in active:
+            if f.kind is FaultKind.STUCK:
+                values[f.index] = self.servos.override(f.index, self._stuck[f.index])
+            elif f.kind is FaultKind.DRIFT:
+                values[f.index] = self.servos.override(f.index,
+                                                       before[f.index] + f.drift_rate * h)
+        return values

@@ -26,7 +26,12 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-__all__ = ["CS2_ACTUATORS", "ActuatorServos", "CyberShip2ActuatorParams", "CyberShip2Actuators"]
+__all__ = ["ACTUATOR_NAMES", "CS2_ACTUATORS", "ActuatorServos", "CyberShip2ActuatorParams",
+           "CyberShip2Actuators"]
+
+#: Names of ``(n1, n2, n3, delta1, delta2)``, in that order (also the joint names on the wire).
+ACTUATOR_NAMES = ("port_propeller", "starboard_propeller", "bow_thruster", "port_rudder",
+                  "starboard_rudder")
 
 TWO_PI = 2.0 * math.pi
 _RPM = TWO_PI / 60.0  # rad/s per rev/min
@@ -364,3 +369,10 @@ class ActuatorServos:
             out.append(lo if v < lo else hi if v > hi else v)
         self._x = out
         return out
+
+    def override(self, index: int, value: float) -> float:
+        """Set actuator ``index`` to ``value`` clipped to its limits (a failed unit); returns it."""
+        lo, hi = self._lo_list[index], self._hi_list[index]
+        v = lo if value < lo else hi if value > hi else float(value)
+        self._x[index] = v
+        return v

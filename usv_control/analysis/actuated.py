@@ -28,13 +28,15 @@ from usv_control.control.trajectories import Reference
 from usv_sim.actuated import ActuatedSimulation
 from usv_sim.actuators import CyberShip2ActuatorParams, CyberShip2Actuators
 from usv_sim.cybership2 import CyberShip2
+from usv_sim.faults import ActuatorFault, FaultKind
 from usv_sim.kinematics import wrap_angle
 from usv_sim.parameters import parameter_set
 from usv_sim.simulation import VesselSimulation
 
 __all__ = ["ACTUATOR_NAMES", "ActuatorTrace", "MinimumTimeFigures", "actuator_metrics",
            "capability", "minimum_time_box_for", "minimum_time_for", "plot_actuator_commands",
-           "simulate_actuated"]
+           "simulate_actuated", "unavailable_now", "fault_metrics", "fault_report",
+           "FAULT_HEADING_LIMIT_RAD"]
 
 ACTUATOR_NAMES = ("n1", "n2", "n3", "delta1", "delta2")
 _RPM = 60.0 / (2.0 * math.pi)
@@ -85,7 +87,8 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
                       progress: Callable[[str], None] | None = None,
                       allocator_actuators: CyberShip2ActuatorParams | None = None,
                       seen: SeenState | None = None,
-                      stop_when: Callable[[float, np.ndarray], bool] | None = None
+                      stop_when: Callable[[float, np.ndarray], bool] | None = None,
+                      faults: Sequence[ActuatorFault] = (), faults_reported: bool = True
                       ) -> tuple[RunLog, ActuatorTrace, dict]:
     """Run one closed loop through the allocator and the actuator model.
 
@@ -115,6 +118,11 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
         stop_when: Called after each control step with its time and the true tracking
             error ``eta - x_r`` (heading wrapped); ``True`` ends the run there (None: runs
             ``duration_s``).
+        faults: Actuator faults of the simulated vessel (:mod:`usv_sim.faults`).
+        faults_reported: The allocator is told of each fault from the first control step at
+            or after it (as a driver reporting on ``actuator_faults``): the unit is pinned at
+            zero when switched off, else at its measured value, updated every step; False:
+            the allocator goes on believing in it.
 
     Returns:
         ``(log, trace, info)``: the :class:`RunLog` (``tau`` is the controller's command),
@@ -123,8 +131,9 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
     law = make_controller(controller, control_period_s)
     hull = VesselSimulation(parameter_set(plant_set), step_s, disturbance_scale,
                             np.asarray(eta0, float), np.asarray(nu0, float))
-    vessel = ActuatedSimulation(hull, actuators)
+    vessel = ActuatedSimulation(hull, actuators, faults=faults)
     alloc = ThrustAllocator(CyberShip2Actuators(allocator_actuators or actuators), allocator)
+    reported = faults if faults_reported else ()
     steps = int(round(duration_s / control_period_s))
     times = np.arange(steps + 1) * control_period_s
     refs = None if seen is not None else reference.sample_many(times)
@@ -154,6 +163,8 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
         recorder(BatchStep(k, t, eta, nu, x_r, x_r_dot, x_r_ddot, tau, law.state,
                            vessel.current_disturbance(), active, hull.plant,
                            (vessel.eta, vessel.nu) if seen is not None else None))
+        if reported:
+            alloc.set_unavailable(unavailable_now(vessel.t, reported, vessel.actuators))
         result = alloc.allocate(tau, float(nu[0]), dt=control_period_s)
         law.feed_achieved(result.achieved)
         trace.t[k] = t
@@ -183,14 +194,28 @@ def simulate_actuated(controller: ControllerConfig, plant_set: str, step_s: floa
     return log, trace.cut(n), {"diverged_at_s": diverged, "wall_time_s": wall}
 
 
-def capability(actuators: CyberShip2ActuatorParams, u: float = 0.0) -> np.ndarray:
+def unavailable_now(t: float, faults: Sequence[ActuatorFault], values: np.ndarray
+                    ) -> dict[int, float]:
+    """What a driver reports at ``t`` [s]: each failed unit and the value it holds.
+
+    A unit switched off (``zero``) is reported at zero, a stuck or drifting one at its
+    measured value ``values[i]`` (the actuator states).
+    """
+    return {f.index: (0.0 if f.kind is FaultKind.ZERO else float(values[f.index]))
+            for f in faults if t >= f.at_s - 1e-12}
+
+
+def capability(actuators: CyberShip2ActuatorParams, u: float = 0.0,
+               unavailable: Mapping[int, float] | None = None) -> np.ndarray:
     """Largest ``|X|, |Y|, |N|`` [N, N, N m] met exactly alone at surge speed ``u`` (static).
 
     Per axis the larger of both signs of the largest request along that axis alone (the other
     components zero) that the static allocation meets (bisection to 1e-4 relative), as in
-    docs/actuators.md's capability table.
+    docs/actuators.md's capability table; ``unavailable``: actuators out of service, pinned at
+    their values (:meth:`ThrustAllocator.set_unavailable`).
     """
     alloc = ThrustAllocator(CyberShip2Actuators(actuators))
+    alloc.set_unavailable(unavailable or {})
     out = np.zeros(3)
     for i in range(3):
         for sign in (1.0, -1.0):
@@ -361,6 +386,44 @@ def _f(x: float | None, digits: int = 3) -> str:
     if x is None or not math.isfinite(x):
         return "never" if x is None else str(x)
     return f"{x:.{digits}g}"
+
+
+#: The heading a vessel that lost an actuator should still hold [rad] (issue 22's target).
+FAULT_HEADING_LIMIT_RAD = 0.05
+
+
+def fault_metrics(log: RunLog, fault: ActuatorFault) -> dict:
+    """Tracking after ``fault``: the largest heading and planar errors from its time on."""
+    after = log.t >= fault.at_s - 1e-12
+    e = log.error[after]
+    planar = np.hypot(e[:, 0], e[:, 1])
+    return {"actuator": fault.actuator, "at_s": fault.at_s, "kind": fault.kind.value,
+            "max_heading_error_after_rad": float(np.abs(e[:, 2]).max()) if e.size else None,
+            "max_position_error_after_m": float(planar.max()) if e.size else None,
+            "rms_position_after_m": float(np.sqrt(np.mean(planar ** 2))) if e.size else None}
+
+
+def fault_report(metrics: Mapping[str, Mapping], fault: ActuatorFault, reported: bool,
+                 before: Sequence[float], after: Sequence[float]) -> list[str]:
+    """Markdown lines of the report's actuator-fault section (metrics: name -> with ``fault``)."""
+    lim = FAULT_HEADING_LIMIT_RAD
+    lines = ["## Actuator fault", "",
+             f"At t = {fault.at_s:g} s the {fault.actuator.replace('_', ' ')} fails "
+             f"(`{fault.kind.value}`); the allocator is "
+             + ("told at once (the driver reports it) and allocates over the others."
+                if reported else "**not** told and goes on allocating to it."), "",
+             "| capability at rest | X [N] | Y [N] | N [N m] |", "|---|---|---|---|",
+             "| before | " + " | ".join(f"{v:.3g}" for v in before) + " |",
+             "| after | " + " | ".join(f"{v:.3g}" for v in after) + " |", "",
+             f"| run | max heading error after [rad] | within {lim:g} rad | max planar error "
+             "after [m] | RMS planar error after [m] |", "|---|---|---|---|---|"]
+    for name, m in metrics.items():
+        f = m.get("fault") or {}
+        h = f.get("max_heading_error_after_rad")
+        ok = "yes" if h is not None and h <= lim else "**no**"
+        lines.append(f"| {name} | {_f(h)} | {ok} | {_f(f.get('max_position_error_after_m'))} | "
+                     f"{_f(f.get('rms_position_after_m'))} |")
+    return lines + [""]
 
 
 def actuator_report(metrics: Mapping[str, Mapping], variants: Mapping[str, tuple[str, str]],

@@ -18,7 +18,7 @@ on a reference no vessel could follow (docs/practical.md#feasible-disturbance).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,10 +66,15 @@ def box_attainable(limits: Sequence[float]) -> Callable[[np.ndarray, float], boo
 
 
 def allocator_attainable(actuators: CyberShip2ActuatorParams,
-                         config: AllocatorConfig | None = None
+                         config: AllocatorConfig | None = None,
+                         unavailable: Mapping[int, float] | None = None
                          ) -> Callable[[np.ndarray, float], bool]:
-    """An attainability test: the allocator meets ``tau`` exactly at surge speed ``u``."""
+    """An attainability test: the allocator meets ``tau`` exactly at surge speed ``u``.
+
+    ``unavailable``: actuators out of service (:meth:`ThrustAllocator.set_unavailable`).
+    """
     alloc = ThrustAllocator(CyberShip2Actuators(actuators), config)
+    alloc.set_unavailable(unavailable or {})
 
     def attainable(tau: np.ndarray, u: float) -> bool:
         return alloc.allocate(tau, u).feasible

@@ -27,6 +27,7 @@ from usv_control.control.controllers import ControllerConfig
 from usv_control.control.trajectories import Reference, SampledReference, sample_poses
 from usv_msgs_py.wire import reference_through_path, state_through_odometry
 from usv_sim.actuators import CyberShip2ActuatorParams
+from usv_sim.faults import ActuatorFault
 from usv_sim.parameters import parameter_set
 
 __all__ = ["RunSpec", "plan_runs", "reference_for", "run_experiment", "simulate",
@@ -54,6 +55,9 @@ class RunSpec:
     allocator: AllocatorConfig | None = None
     allocator_actuators: CyberShip2ActuatorParams | None = None
     anti_windup: str = "none"
+    #: Actuator faults of the simulated vessel, and whether the allocator is told of them.
+    faults: tuple[ActuatorFault, ...] = ()
+    faults_reported: bool = True
 
 
 def plan_runs(scenario: Scenario) -> list[RunSpec]:
@@ -69,6 +73,9 @@ def plan_runs(scenario: Scenario) -> list[RunSpec]:
                              if scenario.allocator is not None else (None, None))
         extra = {"actuators": scenario.simulator_actuators, "allocator": weights,
                  "allocator_actuators": believed}
+        if scenario.simulator_fault is not None:
+            extra.update(faults=(scenario.simulator_fault[0],),
+                         faults_reported=scenario.simulator_fault[1])
     runs = []
     for kind in scenario.controllers:
         if not scenario.anti_windup_variants:
@@ -144,7 +151,8 @@ def simulate_run(run: RunSpec, reference: Reference, duration_s: float,
             run.controller, sim.parameter_set, sim.step_s, sim.disturbance_scale,
             sim.initial_pose_ned, sim.initial_velocity, reference, duration_s,
             control_period_s, run.actuators, run.allocator, run.name, progress,
-            run.allocator_actuators, state_through_odometry if wire else None)
+            run.allocator_actuators, state_through_odometry if wire else None,
+            faults=run.faults, faults_reported=run.faults_reported)
         wall = info["wall_time_s"]
         log.meta.update({"description": run.description, "control_period_s": control_period_s,
                          "simulator_step_s": sim.step_s, "plant_parameter_set": sim.parameter_set,
@@ -246,8 +254,11 @@ def _actuator_outputs(scenario: Scenario, logs: list[RunLog], traces: dict, resu
         actuator_metrics,
         actuator_report,
         capability,
+        fault_metrics,
+        fault_report,
         minimum_time_for,
         plot_actuator_commands,
+        unavailable_now,
     )
 
     first_trace, first_run = next(iter(traces.values()))
@@ -282,7 +293,17 @@ def _actuator_outputs(scenario: Scenario, logs: list[RunLog], traces: dict, resu
         for kind in dict.fromkeys(kind for kind, _ in variants.values()):
             group = {n: traces[n][0] for n, (k, _) in variants.items() if k == kind}
             figures.append(plot_actuator_commands(group, out, f"actuators_{kind}.png"))
-    return actuator_report(metrics, variants, limits, minimum, figures)
+    lines = actuator_report(metrics, variants, limits, minimum, figures)
+    if first_run.faults:  # one fault per scenario (the simulator's fault.* keys)
+        fault = first_run.faults[0]
+        k = int(np.searchsorted(first_trace.t, fault.at_s - 1e-12))
+        after = capability(first_run.actuators, 0.0, unavailable_now(
+            fault.at_s, first_run.faults, first_trace.actuators[min(k, len(first_trace.t) - 1)]))
+        for name, m in metrics.items():
+            m["fault"] = fault_metrics(by_name[name], fault)
+            m["actuator_capability_after_fault"] = after.tolist()
+        lines += fault_report(metrics, fault, first_run.faults_reported, limits, after)
+    return lines
 
 
 def summarise(scenario: Scenario, logs: list[RunLog]) -> dict:

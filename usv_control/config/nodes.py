@@ -27,19 +27,22 @@ from usv_control.control.trajectories import (
 )
 from usv_control.estimation import ObserverParams
 from usv_control.params import ParamError, ParamSpec, build, param, specs_of
-from usv_sim.actuators import CS2_ACTUATORS, CyberShip2ActuatorParams
+from usv_sim.actuators import ACTUATOR_NAMES, CS2_ACTUATORS, CyberShip2ActuatorParams
+from usv_sim.faults import ActuatorFault, FaultKind
 from usv_sim.parameters import PARAMETER_SETS
 from usv_sim.sensors import SensorParams
 
 __all__ = [
-    "ACTUATOR_PREFIX", "ALLOCATION_PREFIX", "ActuatorLimitsConfig", "AllocatorNodeConfig",
+    "ACTUATOR_PREFIX", "ALLOCATION_PREFIX", "AVAILABLE_PREFIX", "ActuatorLimitsConfig",
+    "AllocatorNodeConfig", "available_param_specs",
     "InputMode", "actuators_from_values", "allocator_param_specs", "allocator_settings",
     "simulator_actuator_param_specs",
-    "EKF_PREFIX", "SENSOR_PREFIX", "ControllerNodeConfig", "MeasurementInput",
+    "EKF_PREFIX", "FAULT_PREFIX", "SENSOR_PREFIX", "ControllerNodeConfig", "MeasurementInput",
     "ObserverNodeConfig", "PublishOn", "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode",
     "SimulatorConfig", "SimulatorNodeConfig", "TrajectoryConfig", "TrajectoryNodeConfig",
     "Trigger", "WrenchInput", "controller_node_param_specs", "make_reference",
-    "observer_param_specs", "sensor_from_values", "simulator_param_specs",
+    "fault_from_values", "observer_param_specs", "sensor_from_values",
+    "simulator_fault_param_specs", "simulator_param_specs",
     "simulator_sensor_param_specs", "split_build", "trajectory_param_specs",
 ]
 
@@ -243,6 +246,53 @@ def sensor_from_values(values: Mapping[str, Any], where: str = "") -> SensorPara
     return build(SensorParams, sub, prefix=SENSOR_PREFIX, where=where)
 
 
+#: Prefix of the simulator's actuator fault (``fault.enabled``, ``fault.actuator`` ...).
+FAULT_PREFIX = "fault."
+
+
+def simulator_fault_param_specs() -> list[ParamSpec]:
+    """Declarations of the ``usv_simulator`` actuator fault, prefixed ``fault.``.
+
+    One fault of :class:`usv_sim.faults.ActuatorFault` (input_mode actuators only).
+    """
+    return [
+        ParamSpec(FAULT_PREFIX + "enabled", False, "fail an actuator at fault.at_s "
+                  "(input_mode actuators only)"),
+        ParamSpec(FAULT_PREFIX + "actuator", "bow_thruster", "the actuator that fails",
+                  choices=ACTUATOR_NAMES),
+        ParamSpec(FAULT_PREFIX + "at_s", 30.0, "simulated time of the fault [s]", 0.0, 1e9),
+        ParamSpec(FAULT_PREFIX + "kind", FaultKind.ZERO.value, "zero (switched off: runs "
+                  "down), stuck (held where it was) or drift (moves at fault.drift_rate)",
+                  choices=tuple(k.value for k in FaultKind)),
+        ParamSpec(FAULT_PREFIX + "drift_rate", 0.0, "rate of a drift fault [rad/s per s for a "
+                  "propeller, rad/s for a rudder]", -1e4, 1e4),
+        ParamSpec(FAULT_PREFIX + "reported", True, "the driver reports the failed unit to the "
+                  "allocator (actuator_faults) the moment it fails"),
+    ]
+
+
+def fault_from_values(values: Mapping[str, Any], where: str = ""
+                      ) -> tuple[ActuatorFault, bool] | None:
+    """The fault of the ``fault.*`` keys of ``values`` and whether it is reported; None if off.
+
+    Raises:
+        ParamError: A bad value (one line naming the parameter).
+    """
+    specs = {s.name: s for s in simulator_fault_param_specs()}
+    got = {k: specs[k].validate(v, where) for k, v in values.items() if k in specs}
+    unknown = sorted(k for k in values if k.startswith(FAULT_PREFIX) and k not in specs)
+    if unknown:
+        raise ParamError(f"{where}{unknown[0]}: unknown parameter; valid: "
+                         + ", ".join(sorted(specs)))
+    cfg = {name: got.get(name, spec.default) for name, spec in specs.items()}
+    if not cfg[FAULT_PREFIX + "enabled"]:
+        return None
+    fault = ActuatorFault(cfg[FAULT_PREFIX + "actuator"], float(cfg[FAULT_PREFIX + "at_s"]),
+                          FaultKind(cfg[FAULT_PREFIX + "kind"]),
+                          float(cfg[FAULT_PREFIX + "drift_rate"]))
+    return fault, bool(cfg[FAULT_PREFIX + "reported"])
+
+
 def trajectory_param_specs() -> list[ParamSpec]:
     """Declarations of every ``usv_trajectory`` parameter."""
     return [ParamSpec("shape", "circle", "reference shape", choices=SHAPES)] + \
@@ -426,7 +476,18 @@ def allocator_param_specs() -> list[ParamSpec]:
     declared so that one block fits both sections, the allocator does not use them).
     """
     return specs_of(AllocatorNodeConfig) + specs_of(AllocatorConfig, ALLOCATION_PREFIX) + \
-        specs_of(ActuatorLimitsConfig, ACTUATOR_PREFIX)
+        specs_of(ActuatorLimitsConfig, ACTUATOR_PREFIX) + available_param_specs()
+
+
+#: Prefix of the allocator's actuator availability (``available.bow_thruster`` ...).
+AVAILABLE_PREFIX = "available."
+
+
+def available_param_specs() -> list[ParamSpec]:
+    """``available.<actuator>``: whether the allocator may use it (changeable while active)."""
+    return [ParamSpec(AVAILABLE_PREFIX + name, True, f"the {name.replace('_', ' ')} is in "
+                      "service (false: allocated as switched off, at zero); may change while "
+                      "active") for name in ACTUATOR_NAMES]
 
 
 def allocator_settings(values: Mapping[str, Any], where: str = ""
@@ -441,7 +502,14 @@ def allocator_settings(values: Mapping[str, Any], where: str = ""
     weights = {k[len(ALLOCATION_PREFIX):]: v for k, v in values.items()
                if k.startswith(ALLOCATION_PREFIX)}
     rest = {k: v for k, v in values.items()
-            if not k.startswith((ALLOCATION_PREFIX, ACTUATOR_PREFIX))}
+            if not k.startswith((ALLOCATION_PREFIX, ACTUATOR_PREFIX, AVAILABLE_PREFIX))}
+    available = {s.name: s for s in available_param_specs()}
+    for k, v in values.items():
+        if k.startswith(AVAILABLE_PREFIX):
+            if k not in available:
+                raise ParamError(f"{where}{k}: unknown actuator; valid: "
+                                 + ", ".join(sorted(available)))
+            available[k].validate(v, where)
     node = build(AllocatorNodeConfig, rest, where=where)
     config = build(AllocatorConfig, weights, prefix=ALLOCATION_PREFIX, where=where)
     return node, config, actuators_from_values(values, where)

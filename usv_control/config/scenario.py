@@ -19,6 +19,7 @@ import yaml
 
 from usv_control.config.nodes import (
     ACTUATOR_PREFIX,
+    FAULT_PREFIX,
     ROS_BUILTIN_PARAMETERS,
     SENSOR_PREFIX,
     ControllerNodeConfig,
@@ -28,6 +29,7 @@ from usv_control.config.nodes import (
     TrajectoryNodeConfig,
     actuators_from_values,
     allocator_settings,
+    fault_from_values,
     sensor_from_values,
     simulator_param_specs,
     split_build,
@@ -37,6 +39,7 @@ from usv_control.control.controllers import CONTROLLER_NAMES, ControllerConfig, 
 from usv_control.control.controllers.base import AntiWindup
 from usv_control.params import ParamError, build, flatten, param, specs_of
 from usv_sim.actuators import CS2_ACTUATORS, CyberShip2ActuatorParams
+from usv_sim.faults import ActuatorFault
 from usv_sim.sensors import SensorParams
 
 __all__ = ["ABLATIONS", "Ablation", "ExperimentConfig", "ReferencePipeline", "Scenario",
@@ -117,6 +120,9 @@ class Scenario:
     #: ``sensor.enabled``; the DDS simulator uses it in realtime mode, ``usv tune`` with
     #: ``sensor: scenario``).
     simulator_sensor: SensorParams | None = None
+    #: ``(fault, reported)`` of the simulator's ``fault.*`` keys (an actuator that fails;
+    #: ``reported``: the allocator is told at once), or None.
+    simulator_fault: tuple[ActuatorFault, bool] | None = None
     #: ``(node settings, weights, actuator set)`` of the ``usv_allocator`` section, or None
     #: without one (see :func:`usv_control.config.nodes.allocator_settings`).
     allocator: tuple | None = None
@@ -188,8 +194,9 @@ def load_scenario(path: str | Path) -> Scenario:
     exp = _section(doc, "usv_experiment", str(path))
     simulator_actuators = actuators_from_values(sim, where + "usv_simulator.")
     simulator_sensor = sensor_from_values(sim, where + "usv_simulator.")
+    simulator_fault = fault_from_values(sim, where + "usv_simulator.")
     sim = {k: v for k, v in sim.items()
-           if not k.startswith(ACTUATOR_PREFIX) and not k.startswith(SENSOR_PREFIX)}
+           if not k.startswith((ACTUATOR_PREFIX, SENSOR_PREFIX, FAULT_PREFIX))}
     simulator, simulator_node = split_build(
         sim, (SimulatorConfig, SimulatorNodeConfig), tuple(simulator_param_specs()[:1]),
         where + "usv_simulator.")
@@ -228,7 +235,8 @@ def load_scenario(path: str | Path) -> Scenario:
                         controller_values=law, controller_node=node, experiment=experiment,
                         controllers=controllers, ablations=ablations, source=path,
                         simulator_actuators=simulator_actuators,
-                        simulator_sensor=simulator_sensor, allocator=allocator,
+                        simulator_sensor=simulator_sensor,
+                        simulator_fault=simulator_fault, allocator=allocator,
                         anti_windup_variants=variants)
     # validate the controller section now, so a bad gain fails before any run starts
     controller_config(law, where=where + "usv_controller.")

@@ -12,7 +12,9 @@ What stays nonlinear is the slipstream: ``l_lo g(T) <= L <= l_hi g(T)`` with
 ``g = |u_rud| u_rud``. Its attainable set is not convex (lift needs forward thrust), so, as in
 Johansen et al. (2008), it is split into convex pieces per propeller (slipstream / no
 slipstream); in each piece a sequential QP (:mod:`usv_control.control.allocation_qp`) meets the
-exact constraint. First the request is tried as an equality
+exact constraint. An actuator out of service (:meth:`ThrustAllocator.set_unavailable`) is
+pinned at the value it is known to hold (zero when switched off, its position when stuck), so
+the others are allocated around what it gives. First the request is tried as an equality
 (minimum effort that meets it exactly); if no piece meets it, the weighted wrench error plus
 ``effort_weight`` times the effort is minimised. The commands follow by inverting the model,
 and the achieved wrench is the model applied to them.
@@ -22,7 +24,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -122,10 +124,27 @@ class ThrustAllocator:
         self._H1[5, 5] = self._H1[6, 6] = S_WEIGHT
         self._BtW = self._B.T @ W
         self.last: AllocationResult | None = None
+        self.unavailable: dict[int, float] = {}
 
     def reset(self) -> None:
         """Forget the last result (the next refusal then commands zero)."""
         self.last = None
+
+    def set_unavailable(self, pinned: Mapping[int, float]) -> None:
+        """Take actuators out of service, each pinned at the value it holds.
+
+        ``pinned``: index in ``(n1, n2, n3, delta1, delta2)`` -> its value [rad/s or rad] (0
+        for a unit switched off), clipped to its limits; ``{}`` puts every actuator back.
+
+        Raises:
+            ValueError: An index outside 0..4 or a value that is not finite.
+        """
+        out = {}
+        for i, v in pinned.items():
+            if int(i) not in range(5) or not math.isfinite(float(v)):
+                raise ValueError(f"actuator {i}: index 0..4 and a finite value needed")
+            out[int(i)] = min(max(float(v), float(self._lo[int(i)])), float(self._hi[int(i)]))
+        self.unavailable = out
 
     # ------------------------------------------------------------------ public
     def allocate(self, tau: Sequence[float] | np.ndarray, u: float, dt: float | None = None,
@@ -232,16 +251,21 @@ class ThrustAllocator:
     def _boxes(self, previous, dt) -> tuple[np.ndarray, np.ndarray, str]:
         """Position limits, narrowed to ``previous +- rate dt`` when ``dt`` is given."""
         lo, hi = self._lo, self._hi
-        if dt is None:
-            return lo, hi, ""
-        if previous is None:
-            previous = np.zeros(5) if self.last is None else self.last.commands
-        a = np.asarray(previous, dtype=float).reshape(-1)
-        if a.size != 5 or not np.all(np.isfinite(a)) or not (
-                isinstance(dt, (int, float, np.floating)) and math.isfinite(dt) and dt > 0.0):
-            return lo, hi, "non-finite previous actuator values or time step"
-        a = np.clip(a, lo, hi)
-        return np.maximum(lo, a - self._rates * dt), np.minimum(hi, a + self._rates * dt), ""
+        if dt is not None:
+            if previous is None:
+                previous = np.zeros(5) if self.last is None else self.last.commands
+            a = np.asarray(previous, dtype=float).reshape(-1)
+            if a.size != 5 or not np.all(np.isfinite(a)) or not (
+                    isinstance(dt, (int, float, np.floating)) and math.isfinite(dt)
+                    and dt > 0.0):
+                return lo, hi, "non-finite previous actuator values or time step"
+            a = np.clip(a, lo, hi)
+            lo, hi = np.maximum(lo, a - self._rates * dt), np.minimum(hi, a + self._rates * dt)
+        if self.unavailable:  # out of service: at its value, whatever the rates allow
+            lo, hi = lo.copy(), hi.copy()
+            for i, v in self.unavailable.items():
+                lo[i] = hi[i] = v
+        return lo, hi, ""
 
     def _check_request(self, req: np.ndarray, u: float) -> str:
         """Why the request (or ``u``) is refused, or ``""``."""

@@ -37,6 +37,14 @@ and its command and achieved wrench are stamped ``stamp_k``: the offline loop's 
 Should more than one new state be waiting (a free-running simulator), the request takes the
 newest and the older ones are dropped (``skipped_states``).
 
+Actuator faults (docs/nodes.md#actuator-faults): a unit out of service is allocated as held at
+its value (zero when switched off, its position when stuck) and the others around it. Two ways
+in, combined: the parameters ``available.<actuator>`` (false: out, at zero; may change while
+active, e.g. ``ros2 param set /usv_allocator available.bow_thruster false``) and the topic
+``actuator_faults`` (``sensor_msgs/JointState``, latched: the driver's current set of failed
+units with the value each holds; an empty message puts them back). ``/diagnostics`` reports the
+units out of service and the capability at rest that remains.
+
 Managed: configure validates the parameters (the actuator limits by the rules of
 :class:`usv_sim.actuators.CyberShip2ActuatorParams`) and builds the publishers; only activate
 subscribes ``cmd_wrench``, so a controller that waits for its command subscribers
@@ -56,7 +64,9 @@ from geometry_msgs.msg import Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
+from usv_control.analysis.actuated import capability
 from usv_control.config.nodes import (
+    AVAILABLE_PREFIX,
     AllocatorNodeConfig,
     allocator_param_specs,
     allocator_settings,
@@ -66,11 +76,17 @@ from usv_control.nodes.common import ParameterSet, analysis_publisher, publish_s
 from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError
 from usv_msgs_py.conventions import InvalidMessage
-from usv_msgs_py.joint_state import joint_state_from_actuators
+from usv_msgs_py.joint_state import faults_from_joint_state, joint_state_from_actuators
 from usv_msgs_py.odometry import state_from_odometry
-from usv_msgs_py.qos import COMMAND_PUBLISHER_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, ODOMETRY_QOS
+from usv_msgs_py.qos import (
+    COMMAND_PUBLISHER_QOS,
+    COMMAND_QOS,
+    DIAGNOSTICS_QOS,
+    FAULTS_QOS,
+    ODOMETRY_QOS,
+)
 from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
-from usv_sim.actuators import CyberShip2Actuators
+from usv_sim.actuators import ACTUATOR_NAMES, CyberShip2Actuators
 
 __all__ = ["AllocatorNode", "main"]
 
@@ -104,7 +120,7 @@ class AllocatorNode(ManagedNode):
         self._set_diagnostics_period(self._params.values["diagnostics_period_s"])
         self.counters = {"requests": 0, "feasible": 0, "infeasible": 0, "refused": 0,
                          "timeouts": 0, "commands": 0, "invalid_odometry": 0, "activations": 0,
-                         "stale_odometry": 0,
+                         "stale_odometry": 0, "fault_reports": 0, "invalid_faults": 0,
                          "held_requests": 0, "skipped_states": 0}
         self._lockstep = False
         self._states: deque[tuple[int, float]] = deque()  # lockstep: (stamp ns, u) unanswered
@@ -122,6 +138,11 @@ class AllocatorNode(ManagedNode):
         self._cost = 0.0                    # cost of the last allocation [s]
         self._max_cost = 0.0                # largest in this diagnostics window [s]
         self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
+        self._reported: dict[int, float] = {}  # the driver's failed units and held values
+        self._capability: np.ndarray | None = None  # at rest, with the units out of service
+        # latched, in every state: a report before configure is not lost
+        self._faults_sub = self.create_subscription(JointState, "actuator_faults",
+                                                    self._on_faults, FAULTS_QOS)
 
     def _set_diagnostics_period(self, period_s: float) -> None:
         if self._diag_timer is not None:
@@ -129,11 +150,39 @@ class AllocatorNode(ManagedNode):
         self._diag_timer = self.create_timer(period_s, self._publish_diagnostics)
 
     def _on_parameters(self, values: dict, changed: set[str]) -> None:
-        """Refuse a run-time change while configured (the node reads them at configure)."""
-        fixed = sorted(changed - {"autostart"})
+        """Refuse a run-time change while configured, but of ``available.*`` (applied now)."""
+        fixed = sorted(k for k in changed - {"autostart"} if not k.startswith(AVAILABLE_PREFIX))
         if fixed and self.config is not None:
             raise ParamError(f"usv_allocator.{fixed[0]}: read at configure; change it while "
                              "unconfigured (deactivate, cleanup, set, configure)")
+        if self._allocator is not None and any(k.startswith(AVAILABLE_PREFIX) for k in changed):
+            self._apply_availability(values)
+
+    def _apply_availability(self, values: dict | None = None) -> None:
+        """Pin the units out of service (parameters and the driver's report) in the allocator."""
+        values = self._params.values if values is None else values
+        pinned = {i: 0.0 for i, name in enumerate(ACTUATOR_NAMES)
+                  if not values.get(AVAILABLE_PREFIX + name, True)}
+        pinned.update(self._reported)
+        if pinned == self._allocator.unavailable:
+            return
+        self._allocator.set_unavailable(pinned)
+        self._capability = capability(self._model.params, 0.0, self._allocator.unavailable)
+        out = ", ".join(ACTUATOR_NAMES[i] for i in sorted(pinned)) or "none"
+        self.get_logger().warn(
+            f"actuators out of service: {out}; capability at rest now "
+            f"{np.array2string(self._capability, precision=3)} N, N, N m")
+
+    def _on_faults(self, msg: JointState) -> None:
+        try:
+            self._reported = faults_from_joint_state(msg)
+        except InvalidMessage as exc:
+            self.counters["invalid_faults"] += 1
+            self.get_logger().warn(f"ignoring actuator_faults: {exc}", throttle_duration_sec=2.0)
+            return
+        self.counters["fault_reports"] += 1
+        if self._allocator is not None:
+            self._apply_availability()
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -154,6 +203,8 @@ class AllocatorNode(ManagedNode):
         self._odom_sub = self.create_subscription(Odometry, "odom", self._on_odometry,
                                                   ODOMETRY_QOS)
         self._u, self._odom_time = 0.0, None
+        self._capability = capability(actuators, 0.0)
+        self._apply_availability()
         self._set_diagnostics_period(config.diagnostics_period_s)
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
         self.get_logger().info(
@@ -347,6 +398,10 @@ class AllocatorNode(ManagedNode):
         if self.configure_error is not None:
             values["configure_error"] = self.configure_error
         values.update({k: str(v) for k, v in self.counters.items()})
+        if self._allocator is not None:
+            values["out_of_service"] = ", ".join(
+                ACTUATOR_NAMES[i] for i in sorted(self._allocator.unavailable)) or "none"
+            values["capability_at_rest"] = np.array2string(self._capability, precision=3)
         values.update({"surge_speed_m_s": f"{self._u:.6f}",
                        "command": np.array2string(self._command, precision=4),
                        "last_refusal": self._last_refusal or "none",

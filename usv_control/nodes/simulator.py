@@ -38,6 +38,11 @@ on ``actuator_states`` (``sensor_msgs/JointState``) with each state; in lockstep
 command steps the simulation; ``ground_truth/applied_wrench`` is the wrench the actuators
 apply; the watchdog zeros the actuator commands (the servos run down at their rates).
 
+Actuator fault (``fault.*``, input mode ``actuators``; :mod:`usv_sim.faults`): at ``fault.at_s``
+of simulated time one actuator stops (``zero``), sticks or drifts; with ``fault.reported`` the
+simulator, as a driver would, publishes the failed unit and the value it holds on
+``actuator_faults`` (``sensor_msgs/JointState``, latched) for ``usv_allocator``.
+
 Sensor model (``sensor.enabled``, realtime mode only; docs/sensing.md): the
 :class:`usv_sim.sensors.Sensor` is fed the true state at every integration step, and each
 measurement is published at the first timer tick at or after the time it becomes available,
@@ -67,14 +72,17 @@ from std_msgs.msg import UInt64
 
 from usv_control.config.nodes import (
     ACTUATOR_PREFIX,
+    FAULT_PREFIX,
     SENSOR_PREFIX,
     InputMode,
     SimMode,
     SimulatorConfig,
     SimulatorNodeConfig,
     actuators_from_values,
+    fault_from_values,
     sensor_from_values,
     simulator_actuator_param_specs,
+    simulator_fault_param_specs,
     simulator_param_specs,
     simulator_sensor_param_specs,
     split_build,
@@ -83,13 +91,24 @@ from usv_control.nodes.common import ParameterSet, analysis_publisher, listened,
 from usv_control.params import ParamError
 from usv_msgs_py.cdr_control import clock_cdr, odometry_cdr
 from usv_msgs_py.conventions import InvalidMessage, seconds_to_nanoseconds
-from usv_msgs_py.joint_state import actuators_from_joint_state, joint_state_from_actuators
+from usv_msgs_py.joint_state import (
+    actuators_from_joint_state,
+    joint_state_from_actuators,
+    joint_state_from_faults,
+)
 from usv_msgs_py.odometry import odometry_from_state
 from usv_msgs_py.pose_covariance import pose_with_covariance_from_pose
-from usv_msgs_py.qos import ANALYSIS_QOS, CLOCK_QOS, COMMAND_QOS, ODOMETRY_PUBLISHER_QOS
+from usv_msgs_py.qos import (
+    ANALYSIS_QOS,
+    CLOCK_QOS,
+    COMMAND_QOS,
+    FAULTS_QOS,
+    ODOMETRY_PUBLISHER_QOS,
+)
 from usv_msgs_py.vector3 import vector3_stamped_from_array
 from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
 from usv_sim.actuated import ActuatedSimulation
+from usv_sim.faults import FaultKind
 from usv_sim.parameters import parameter_set
 from usv_sim.sensors import Measurement, Sensor, SensorMode
 from usv_sim.simulation import VesselSimulation
@@ -104,11 +123,14 @@ class SimulatorNode(Node):
         super().__init__("usv_simulator")
         self._params = ParameterSet(self, simulator_param_specs()
                                     + simulator_sensor_param_specs()
-                                    + simulator_actuator_param_specs())
+                                    + simulator_actuator_param_specs()
+                                    + simulator_fault_param_specs())
         actuator_params = actuators_from_values(self._params.values, "usv_simulator.")
         sensor_params = sensor_from_values(self._params.values, "usv_simulator.")
+        fault = fault_from_values(self._params.values, "usv_simulator.")
         plant, node = split_build({k: v for k, v in self._params.values.items()
-                                   if not k.startswith((SENSOR_PREFIX, ACTUATOR_PREFIX))},
+                                   if not k.startswith((SENSOR_PREFIX, ACTUATOR_PREFIX,
+                                                        FAULT_PREFIX))},
                                   (SimulatorConfig, SimulatorNodeConfig),
                                   tuple(simulator_param_specs()[:1]), "usv_simulator.")
         self.config: SimulatorNodeConfig = node
@@ -116,8 +138,16 @@ class SimulatorNode(Node):
                                     plant.disturbance_scale, plant.initial_pose_ned,
                                     plant.initial_velocity)
         self.actuated = node.input_mode is InputMode.ACTUATORS
+        if fault is not None and not self.actuated:
+            raise ParamError("usv_simulator: fault.enabled needs input_mode actuators")
+        self._fault, self._fault_reported = fault if fault is not None else (None, False)
+        self._faults_pub = None
         if self.actuated:  # same hull, driven through the actuator servos and force model
-            self.sim = ActuatedSimulation(self.sim, actuator_params)
+            self.sim = ActuatedSimulation(self.sim, actuator_params,
+                                          faults=() if fault is None else (fault[0],))
+            if self._fault_reported:  # as a driver would: the failed unit, latched
+                self._faults_pub = self.create_publisher(JointState, "actuator_faults",
+                                                         FAULTS_QOS)
         self.period = 1.0 / node.odom_rate_hz
         steps = round(self.period / plant.step_s)
         if steps < 1 or abs(steps * plant.step_s - self.period) > 1e-9 * self.period:
@@ -339,6 +369,7 @@ class SimulatorNode(Node):
         if stop > 0.0:
             periods = max(1, min(periods, round((stop - self.sim.t) / self.period)))
         self._advance(periods * self.period)
+        self._report_fault()
         if not self.sim.healthy:
             self.get_logger().fatal(f"simulation diverged at t = {self.sim.t:.3f} s")
             self._finish(code=1)
@@ -351,6 +382,19 @@ class SimulatorNode(Node):
                 self._finish()
             return
         self._publish_state()
+
+    def _report_fault(self) -> None:
+        """Once the fault is in effect: say so, and report it on actuator_faults if told to."""
+        f = self._fault
+        if f is None or self.sim.t < f.at_s - 1e-12:
+            return
+        self._fault = None  # once
+        value = 0.0 if f.kind is FaultKind.ZERO else float(self.sim.actuators[f.index])
+        self.get_logger().warn(f"t = {self.sim.t:.3f} s: the {f.actuator} failed ({f.kind.value})"
+                               + ("; reported on actuator_faults" if self._faults_pub else ""))
+        if self._faults_pub is not None:
+            self._faults_pub.publish(joint_state_from_faults({f.index: value},
+                                                             self.stamp()))
 
     def _finish(self, code: int = 0) -> None:
         self.done = True
