@@ -225,3 +225,20 @@ def node_pids(domain: int, node: str | None = None) -> list[int]:
         if needle in cmd and f"ROS_DOMAIN_ID={domain}".encode() in env:
             pids.append(int(entry.name))
     return pids
+
+
+def assert_within_limits(tau: Any, limits: Sequence[float], what: str = "command") -> None:
+    """Every row of ``tau`` (N x 3, [X N, Y N, N N m]) within ``|tau_i| <= limits_i``.
+
+    Issue 22's rule for every test that reads commands back from a bag: nothing beyond the
+    configured limits is ever published (a limit of 0 or inf means unlimited).
+    """
+    import numpy as np
+
+    a = np.asarray(tau, dtype=float).reshape(-1, 3)
+    lim = np.where(np.asarray(limits, dtype=float) > 0.0, np.asarray(limits, dtype=float),
+                   np.inf)
+    bad = np.nonzero(~(np.abs(a) <= lim).all(axis=1))[0]
+    assert bad.size == 0, (f"{bad.size} {what}s beyond {lim.tolist()}, first at row "
+                           f"{int(bad[0]) if bad.size else -1}: "
+                           f"{a[bad[0]].tolist() if bad.size else ''}")

@@ -28,7 +28,7 @@ import json
 
 import numpy as np
 import pytest
-from rostest import REPO
+from rostest import REPO, assert_within_limits
 
 from usv_control.analysis.metrics import compute_metrics
 from usv_control.apps.demo import DemoSettings, actuator_trace_from_bag, lockstep_run
@@ -71,6 +71,12 @@ def lab_run(request, tmp_path_factory):
     return kind, mode, duration, tmp / "bag", info
 
 
+def _cmd(msg) -> np.ndarray:
+    from usv_msgs_py.joint_state import actuators_from_joint_state
+
+    return actuators_from_joint_state(msg)[0]
+
+
 def _same(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and a.tobytes() == b.tobytes()
 
@@ -96,6 +102,12 @@ def test_lab_vessel_over_dds_is_the_offline_loop_bit_for_bit(lab_run) -> None:
     for field in ("commands", "achieved", "actuators", "feasible"):
         assert _same(getattr(bag_trace, field), getattr(trace, field)), field
     assert not trace.feasible.all()  # it saturated: the anti-windup had work to do
+    # nothing beyond the limits was published: the law's clip, the actuators' range
+    assert_within_limits(dds.tau, run.controller.common.saturation)
+    a = np.array([_cmd(m) for _, m in read_bag(bag, topics={"/actuator_commands"})
+                  ["/actuator_commands"]])
+    lo, hi = run.actuators.lower, run.actuators.upper
+    assert np.all((a >= lo - 1e-12) & (a <= hi + 1e-12))
 
 
 def test_a_lap_over_dds_has_the_offline_metrics(lab_run) -> None:

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 from rostest import (
     REPO,
+    assert_within_limits,
     diagnostics_values,
     node_command,
     probe,
@@ -615,7 +616,7 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
         errors = p.record(Vector3Stamped, "controller/tracking_error", ANALYSIS_QOS)
         for topic in ("sliding_surface", "uncertainty_estimate"):
             p.record(Vector3Stamped, f"controller/{topic}", ANALYSIS_QOS)
-        p.record(WrenchStamped, "controller/command", ANALYSIS_QOS)
+        commands = p.record(WrenchStamped, "controller/command", ANALYSIS_QOS)
         # the controller's first command waits for these subscriptions: no sample is missed
         gate = ("-p", "min_diagnostics_subscribers:=1")
         nodes = [start(n, node_command(m, *(gate if m == CONTROLLER else ()), params_file=cfg))
@@ -633,6 +634,9 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
     assert planar(errors[0]) > 0.1  # starts off the path (origin 0.1, 0.1)
     last = [planar(m) for m, t in zip(errors, ns) if t - ns[0] >= 7_000_000_000]
     assert len(last) > 0 and max(last) < 0.01  # converged, and held it
+    # the defaults' force limits (config/realtime.yaml sets none): never beyond them
+    assert_within_limits([(m.wrench.force.x, m.wrench.force.y, m.wrench.torque.z)
+                          for m in commands], (2.0, 2.0, 1.5))
 
 
 # ------------------------------------------------------------------ stopping by signal
