@@ -276,7 +276,8 @@ def test_an_absurd_command_is_clipped_counted_and_resets_the_law(tmp_path: Path)
     """The paper's law (unlimited: nothing but the guard bounds it) given states 1 km off.
 
     ``command_bound`` is set to a model ship's [50 N, 50 N, 20 N m]. Offline, the same law
-    computes an unsaturated command of more than 1e6 N there (checked below with the core law),
+    computes an unsaturated command of more than 1e6 times that bound there (3e9 N, checked
+    below with the core law),
     beyond ``absurd_factor`` (100) x the bound. The node must publish every command within the
     bound (clipped to it, not zeroed), count the clipped ones and each absurd one
     (``absurd_resets``), report an error, and command within the bound again near the path.
@@ -291,9 +292,9 @@ def test_an_absurd_command_is_clipped_counted_and_resets_the_law(tmp_path: Path)
     law = make_controller(paper_config(), 0.02)
     for k in range(3):
         law.step(0.02 * k, np.array(far), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
-    assert np.abs(law.state.tau_unsaturated).max() > 1e6
-
     bound = np.array([50.0, 50.0, 20.0])
+    assert np.abs(law.state.tau_unsaturated).max() > 1e6 * bound.max()  # (3e9 N)
+
     with controller_harness(86, tmp_path, "-p", "trigger:=odometry", "-p", "rate_hz:=50.0",
                             "-p", "diagnostics_period_s:=0.05",
                             "-p", "command_bound:=[50.0, 50.0, 20.0]",
