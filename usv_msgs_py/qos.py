@@ -11,8 +11,8 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ["ANALYSIS_QOS", "CLOCK_QOS", "COMMAND_PUBLISHER_QOS", "COMMAND_QOS",
-           "DIAGNOSTICS_QOS", "FAULTS_QOS", "MEASUREMENT_QOS", "ODOMETRY_PUBLISHER_QOS", "ODOMETRY_QOS",
-           "PATH_QOS", "STREAM_HISTORY_DEPTH", "publisher_profile"]
+           "DIAGNOSTICS_QOS", "FAULTS_QOS", "MEASUREMENT_QOS", "ODOMETRY_PUBLISHER_QOS",
+           "ODOMETRY_QOS", "PATH_QOS", "STREAM_HISTORY_DEPTH", "publisher_profile"]
 
 # Odometry (plant -> controller): small, frequent, latest wins. Keep-last 1 so that a
 # subscriber that stalls resumes on the newest state instead of working through a queue of
