@@ -62,6 +62,9 @@ def test_colcon_installs_every_executable_and_the_index(colcon_install: Path) ->
             "usv_control").is_file()
     assert (prefix / "share" / "usv_control" / "package.xml").is_file()
     assert (prefix / "share" / "usv_control" / "config" / "scenarios" / "paper.yaml").is_file()
+    assert (prefix / "share" / "usv_control" / "config" / "cybership_suite.yaml").is_file()
+    assert (prefix / "share" / "usv_control" / "config" / "vessels" /
+            "shoebox_24kg.yaml").is_file()
     assert (prefix / "share" / "usv_control" / "launch" / "usv_stack.launch.py").is_file()
 
 

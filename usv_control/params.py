@@ -35,6 +35,8 @@ class ParamSpec:
         low: Lowest valid value (numbers), or None.
         high: Highest valid value, or None.
         choices: Valid strings (enums), or None.
+        file_suffixes: With ``choices``: a string ending in one of these (a file path) is
+            valid too, e.g. a vessel file beside the named presets.
         length: Required length of a float tuple, or None (scalars, or any length).
         open_low: The low bound itself is invalid (``value > low``).
     """
@@ -47,6 +49,7 @@ class ParamSpec:
     choices: tuple[str, ...] | None = None
     length: int | None = None
     open_low: bool = False
+    file_suffixes: tuple[str, ...] | None = None
 
     @property
     def kind(self) -> type:
@@ -56,7 +59,10 @@ class ParamSpec:
     def range_text(self) -> str:
         """Human-readable valid range."""
         if self.choices is not None:
-            return "one of " + ", ".join(self.choices)
+            text = "one of " + ", ".join(self.choices)
+            if self.file_suffixes:
+                text += " or a file (" + ", ".join("*" + s for s in self.file_suffixes) + ")"
+            return text
         if self.kind is bool:
             return "true or false"
         if self.kind is str:
@@ -81,7 +87,8 @@ class ParamSpec:
             return value
         if kind is str:
             if not isinstance(value, str) or not value or \
-                    (self.choices and value not in self.choices):
+                    (self.choices and value not in self.choices
+                     and not value.lower().endswith(self.file_suffixes or ())):
                 raise ParamError(bad)
             return value
         if kind is int:
@@ -116,9 +123,11 @@ class ParamSpec:
 
 
 def param(default: Any, description: str, low: float | None = None,
-          high: float | None = None, *, open_low: bool = False) -> Any:
-    """Declare a dataclass field with its description and valid range."""
-    meta = {"description": description, "low": low, "high": high, "open_low": open_low}
+          high: float | None = None, *, open_low: bool = False,
+          choices: tuple[str, ...] | None = None) -> Any:
+    """Declare a dataclass field with its description and valid range (or string choices)."""
+    meta = {"description": description, "low": low, "high": high, "open_low": open_low,
+            "choices": choices}
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -129,7 +138,7 @@ def specs_of(cls: type, prefix: str = "") -> list[ParamSpec]:
         if "description" not in f.metadata:
             continue
         default = f.default
-        choices = None
+        choices = f.metadata.get("choices")
         length = None
         if isinstance(default, enum.Enum):
             choices = tuple(str(m.value) for m in type(default))

@@ -29,6 +29,7 @@ from typing import NamedTuple
 import numpy as np
 
 from usv_msgs_py.conventions import WORLD_FRAME, InvalidMessage
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.path_arrays import reference_from_arrays
 
 __all__ = ["MalformedCdr", "PathFields", "open_cdr", "path_fields_from_cdr",
@@ -265,7 +266,8 @@ def _read_gathered(r: _Reader, order: str, n: int, sec: np.ndarray, nanosec: np.
 
 
 def reference_from_path_cdr(
-    data: bytes | bytearray | memoryview, frame_id: str | None = WORLD_FRAME
+    data: bytes | bytearray | memoryview, frame_id: str | None = WORLD_FRAME,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`usv_msgs_py.path.reference_from_path` of a serialized ``nav_msgs/Path``.
 
@@ -273,6 +275,7 @@ def reference_from_path_cdr(
         data: the serialized message (XCDR1, with its 4-byte encapsulation header), e.g.
             what a ``raw=True`` subscription delivers.
         frame_id: expected frame id (``None``: not checked).
+        convention: the frames of the wire.
 
     Returns:
         ``(stamps_s, poses_ned)`` exactly as :func:`~usv_msgs_py.path.reference_from_path`
@@ -285,4 +288,4 @@ def reference_from_path_cdr(
     """
     f = path_fields_from_cdr(data)
     return reference_from_arrays(f.frame_id, f.pose_frames, f.sec, f.nanosec, f.position,
-                                 f.orientation, frame_id)
+                                 f.orientation, frame_id, convention)

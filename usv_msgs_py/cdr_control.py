@@ -29,7 +29,7 @@ import numpy as np
 
 from usv_msgs_py.cdr import _MAX_TRAILING, MalformedCdr, _text, open_cdr
 from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, seconds_to_nanoseconds, vec3_in
-from usv_msgs_py.frames import frd_to_flu
+from usv_msgs_py.frames import FrameConvention, body_out
 from usv_msgs_py.wire import pose_to_wire, state_from_fields
 
 __all__ = ["clock_cdr", "odometry_cdr", "state_from_odometry_cdr", "wrench_cdr"]
@@ -58,7 +58,8 @@ def _odometry_struct(frame_id: str, child_frame_id: str) -> struct.Struct:
 
 def odometry_cdr(eta: Any, nu: Any, stamp_s: float, frame_id: str = WORLD_FRAME,
                  child_frame_id: str = BODY_FRAME, pose_covariance_ros: Any = None,
-                 twist_covariance_ros: Any = None) -> bytes:
+                 twist_covariance_ros: Any = None,
+                 convention: FrameConvention = FrameConvention.ENU_FLU) -> bytes:
     """The serialised ``nav_msgs/Odometry`` of a Fossen state, as rclpy serialises the message.
 
     The bytes :func:`rclpy.serialization.serialize_message` writes of
@@ -72,15 +73,17 @@ def odometry_cdr(eta: Any, nu: Any, stamp_s: float, frame_id: str = WORLD_FRAME,
         stamp_s: header stamp [s].
         frame_id: world frame id.
         child_frame_id: body frame id.
-        pose_covariance_ros: the 36 row-major ROS covariance values of the pose (ENU) as
-            :func:`usv_msgs_py.covariance.pose_covariance_to_ros` makes them, or None (zeros).
-        twist_covariance_ros: the same for the twist (FLU), or None (zeros).
+        pose_covariance_ros: the 36 row-major ROS covariance values of the pose (wire world
+            frame) as :func:`usv_msgs_py.covariance.pose_covariance_to_ros` makes them, or
+            None (zeros).
+        twist_covariance_ros: the same for the twist (wire body frame), or None (zeros).
+        convention: the frames of the wire.
 
     Raises:
         ValueError: on a wrong shape, non-finite values or a negative stamp.
     """
-    x, y, q = pose_to_wire(eta)
-    flu = frd_to_flu(vec3_in(nu, "nu")).tolist()
+    x, y, q = pose_to_wire(eta, convention)
+    flu = body_out(vec3_in(nu, "nu"), convention).tolist()
     sec, nanosec = divmod(seconds_to_nanoseconds(stamp_s), 1_000_000_000)
     frame, child = frame_id.encode() + b"\x00", child_frame_id.encode() + b"\x00"
     pose_cov = _ZEROS36 if pose_covariance_ros is None else tuple(
@@ -95,7 +98,8 @@ def odometry_cdr(eta: Any, nu: Any, stamp_s: float, frame_id: str = WORLD_FRAME,
 
 def state_from_odometry_cdr(data: bytes | bytearray | memoryview,
                             frame_id: str | None = WORLD_FRAME,
-                            child_frame_id: str | None = BODY_FRAME
+                            child_frame_id: str | None = BODY_FRAME,
+                            convention: FrameConvention = FrameConvention.ENU_FLU
                             ) -> tuple[np.ndarray, np.ndarray, float]:
     """:func:`usv_msgs_py.odometry.state_from_odometry` of a serialised ``nav_msgs/Odometry``.
 
@@ -119,7 +123,7 @@ def state_from_odometry_cdr(data: bytes | bytearray | memoryview,
         raise MalformedCdr(f"malformed CDR: {trailing} bytes after the end of the Odometry")
     return state_from_fields(_text(frame, "odometry header"), _text(child, "child_frame_id"),
                              sec, nanosec, pose[:3], pose[3:], twist[:3], twist[3:],
-                             frame_id, child_frame_id)
+                             frame_id, child_frame_id, convention)
 
 
 def clock_cdr(t_ns: int) -> bytes:
@@ -128,14 +132,14 @@ def clock_cdr(t_ns: int) -> bytes:
     return _HEADER_LE + _CLOCK.pack(sec, nanosec)
 
 
-def wrench_cdr(tau: Any) -> bytes:
-    """The serialised ``geometry_msgs/Wrench`` (body FLU) of a Fossen FRD wrench.
+def wrench_cdr(tau: Any, convention: FrameConvention = FrameConvention.ENU_FLU) -> bytes:
+    """The serialised ``geometry_msgs/Wrench`` (wire body frame) of a Fossen FRD wrench.
 
     Byte for byte the serialisation of :func:`usv_msgs_py.wrench.wrench_from_tau`:
-    ``force = (X, -Y, 0)``, ``torque = (0, 0, -N)``.
+    ``force = (X, -Y, 0)``, ``torque = (0, 0, -N)`` in FLU, ``(X, Y, 0)``, ``(0, 0, N)`` in FRD.
 
     Raises:
         ValueError: on a wrong shape or non-finite values.
     """
-    x, y, n = frd_to_flu(vec3_in(tau, "tau")).tolist()
+    x, y, n = body_out(vec3_in(tau, "tau"), convention).tolist()
     return _HEADER_LE + _WRENCH.pack(x, y, 0.0, 0.0, 0.0, n)

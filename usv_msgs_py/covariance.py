@@ -10,7 +10,9 @@ Maps (``C_ros = J C J^T`` on the planar block, ``J`` is its own inverse, so read
 
 * pose NED -> ENU: ``J = [[0, 1, 0], [1, 0, 0], [0, 0, -1]]`` (x and y swap, the heading
   changes sign: ``yaw = pi/2 - psi``); the block goes to the indices ``(0, 1, 5)``;
-* twist FRD -> FLU: ``J = diag(1, -1, -1)``; the block goes to the indices ``(0, 1, 5)``.
+* twist FRD -> FLU: ``J = diag(1, -1, -1)``; the block goes to the indices ``(0, 1, 5)``;
+* with :attr:`~usv_msgs_py.frames.FrameConvention.NED_FRD` on the wire both are the identity
+  (the block goes to ``(0, 1, 5)`` as it is).
 
 Unused axes (z, roll, pitch of a 3-DOF vessel) are written with :data:`UNOBSERVED_VARIANCE` on
 the diagonal and zero cross terms: the message's z, roll and pitch are the planar model's
@@ -28,6 +30,8 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
+from usv_msgs_py.frames import FrameConvention
 
 __all__ = [
     "PLANAR_INDICES",
@@ -48,7 +52,21 @@ UNOBSERVED_VARIANCE = 1e6
 # NaN of one entry over the whole block)
 _POSE_ROWS, _POSE_SIGNS = np.array([1, 0, 5]), np.array([1.0, 1.0, -1.0])
 _TWIST_ROWS, _TWIST_SIGNS = np.array([0, 1, 5]), np.array([1.0, -1.0, -1.0])
+_IDENTITY_ROWS, _IDENTITY_SIGNS = np.array([0, 1, 5]), np.array([1.0, 1.0, 1.0])
 _UNUSED = (2, 3, 4)
+ENU = FrameConvention.ENU_FLU
+
+
+def _pose_map(convention: FrameConvention) -> tuple[np.ndarray, np.ndarray]:
+    if convention is ENU:
+        return _POSE_ROWS, _POSE_SIGNS
+    return _IDENTITY_ROWS, _IDENTITY_SIGNS
+
+
+def _twist_map(convention: FrameConvention) -> tuple[np.ndarray, np.ndarray]:
+    if convention is ENU:
+        return _TWIST_ROWS, _TWIST_SIGNS
+    return _IDENTITY_ROWS, _IDENTITY_SIGNS
 
 
 def _planar_in(cov: Any, name: str) -> np.ndarray:
@@ -74,56 +92,60 @@ def _from_ros(cov36: Any, rows: np.ndarray, signs: np.ndarray, name: str) -> np.
     return full.reshape(6, 6)[np.ix_(rows, rows)] * np.outer(signs, signs)
 
 
-def pose_covariance_to_ros(cov_ned: Any, unobserved: float = UNOBSERVED_VARIANCE) -> list[float]:
-    """6x6 row-major ROS pose covariance (world ENU) of a NED pose covariance.
+def pose_covariance_to_ros(cov_ned: Any, unobserved: float = UNOBSERVED_VARIANCE,
+                           convention: FrameConvention = ENU) -> list[float]:
+    """6x6 row-major ROS pose covariance (wire world frame) of a NED pose covariance.
 
     Args:
         cov_ned: (3, 3) covariance of ``[x, y, psi]`` (NED) [m^2, m^2, m rad, rad^2].
         unobserved: Variance written for z [m^2], roll and pitch [rad^2].
+        convention: the frames of the wire.
 
     Returns:
-        36 floats over ``(x, y, z, rot x, rot y, rot z)`` of ENU.
+        36 floats over ``(x, y, z, rot x, rot y, rot z)`` of the wire's world frame.
 
     Raises:
         ValueError: If ``cov_ned`` is not (3, 3).
     """
-    return _to_ros(_planar_in(cov_ned, "pose covariance"), _POSE_ROWS, _POSE_SIGNS, unobserved)
+    return _to_ros(_planar_in(cov_ned, "pose covariance"), *_pose_map(convention), unobserved)
 
 
-def pose_covariance_from_ros(cov36: Any) -> np.ndarray:
-    """NED (3, 3) covariance of ``[x, y, psi]`` from a ROS 6x6 pose covariance (world ENU).
+def pose_covariance_from_ros(cov36: Any, convention: FrameConvention = ENU) -> np.ndarray:
+    """NED (3, 3) covariance of ``[x, y, psi]`` from a ROS 6x6 pose covariance (wire world).
 
     Only the planar entries ``(0, 1, 5) x (0, 1, 5)`` are read; the block is not validated.
 
     Raises:
         ValueError: If ``cov36`` does not have 36 elements.
     """
-    return _from_ros(cov36, _POSE_ROWS, _POSE_SIGNS, "pose covariance")
+    return _from_ros(cov36, *_pose_map(convention), "pose covariance")
 
 
-def twist_covariance_to_ros(cov_frd: Any, unobserved: float = UNOBSERVED_VARIANCE) -> list[float]:
-    """6x6 row-major ROS twist covariance (body FLU) of an FRD twist covariance.
+def twist_covariance_to_ros(cov_frd: Any, unobserved: float = UNOBSERVED_VARIANCE,
+                            convention: FrameConvention = ENU) -> list[float]:
+    """6x6 row-major ROS twist covariance (wire body frame) of an FRD twist covariance.
 
     Args:
         cov_frd: (3, 3) covariance of ``[u, v, r]`` (FRD) [(m/s)^2, (m/s)^2, (rad/s)^2].
         unobserved: Variance written for the z velocity and the roll and pitch rates.
+        convention: the frames of the wire.
 
     Returns:
-        36 floats over ``(vx, vy, vz, wx, wy, wz)`` of FLU.
+        36 floats over ``(vx, vy, vz, wx, wy, wz)`` of the wire's body frame.
 
     Raises:
         ValueError: If ``cov_frd`` is not (3, 3).
     """
-    return _to_ros(_planar_in(cov_frd, "twist covariance"), _TWIST_ROWS, _TWIST_SIGNS,
+    return _to_ros(_planar_in(cov_frd, "twist covariance"), *_twist_map(convention),
                    unobserved)
 
 
-def twist_covariance_from_ros(cov36: Any) -> np.ndarray:
-    """FRD (3, 3) covariance of ``[u, v, r]`` from a ROS 6x6 twist covariance (body FLU).
+def twist_covariance_from_ros(cov36: Any, convention: FrameConvention = ENU) -> np.ndarray:
+    """FRD (3, 3) covariance of ``[u, v, r]`` from a ROS 6x6 twist covariance (wire body).
 
     Only the planar entries are read; the block is not validated.
 
     Raises:
         ValueError: If ``cov36`` does not have 36 elements.
     """
-    return _from_ros(cov36, _TWIST_ROWS, _TWIST_SIGNS, "twist covariance")
+    return _from_ros(cov36, *_twist_map(convention), "twist covariance")

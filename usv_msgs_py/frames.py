@@ -20,6 +20,13 @@ The maps are
   ``(xd, yd, psid) -> (yd, xd, -psid)``. The pi/2 heading offset of the pose map cancels
   in a derivative or a difference, which is why rates use a different map than poses.
 
+A stack that speaks the marine convention on the wire (world NED, body FRD, as NTNU's
+CyberShip Software Suite does) needs no map at all: :class:`FrameConvention` names the two
+conventions and :func:`world_pose_out` / :func:`world_pose_in`, :func:`body_out` /
+:func:`body_in` and :func:`world_rate_out` / :func:`world_rate_in` apply the right map for
+either (identity for ``NED_FRD``; the heading is still wrapped). Every converter of
+:mod:`usv_msgs_py` takes a ``convention`` argument and goes through these six.
+
 All angles returned are wrapped to ``(-pi, pi]`` with :func:`usv_sim.kinematics.wrap_angle`.
 Every function accepting a 3-vector also accepts an array of shape ``(N, 3)`` (any leading
 shape ``(..., 3)``) and converts each row. This module must not import ROS: it is used and
@@ -28,6 +35,7 @@ tested where rclpy is unavailable.
 
 from __future__ import annotations
 
+import enum
 import math
 from typing import Any
 
@@ -37,6 +45,13 @@ from usv_sim.kinematics import wrap_angle
 
 __all__ = [
     "QUATERNION_NORM_EPS",
+    "FrameConvention",
+    "body_in",
+    "body_out",
+    "world_pose_in",
+    "world_pose_out",
+    "world_rate_in",
+    "world_rate_out",
     "enu_pose_to_ned",
     "enu_rate_to_ned",
     "enu_yaw_to_ned_heading",
@@ -269,3 +284,101 @@ def quaternion_to_yaw(x: float, y: float, z: float, w: float) -> float:
     if math.hypot(r00, r10) < 1e-9:
         raise ValueError("quaternion points the body x axis vertically: heading undefined")
     return float(wrap_angle(math.atan2(r10, r00)))
+
+
+class FrameConvention(enum.Enum):
+    """The frames a stack's messages are in (the core is always world NED, body FRD).
+
+    ``ENU_FLU`` (``"enu"``, the default): REP-103 / REP-105, world ENU and body FLU.
+    ``NED_FRD`` (``"ned"``): the marine convention, world NED (z down) and body FRD; the
+    orientation quaternion is the NED attitude, so its yaw about +z (down) is the heading psi.
+    """
+
+    ENU_FLU = "enu"
+    NED_FRD = "ned"
+
+
+def world_pose_out(eta: Any, convention: FrameConvention = FrameConvention.ENU_FLU) -> np.ndarray:
+    """A NED pose ``[x, y, psi]`` in the wire's world frame: ``[x m, y m, yaw rad]``.
+
+    ENU: :func:`ned_pose_to_enu`; NED: the same pose, heading wrapped to ``(-pi, pi]``.
+    The yaw is about the wire frame's +z axis (up in ENU, down in NED).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    if convention is FrameConvention.ENU_FLU:
+        return ned_pose_to_enu(eta)
+    return _wrapped_heading(_as_vec3(eta, "eta"))
+
+
+def world_pose_in(pose: Any, convention: FrameConvention = FrameConvention.ENU_FLU) -> np.ndarray:
+    """The NED pose ``[x north m, y east m, psi rad]`` of a pose in the wire's world frame.
+
+    The inverse of :func:`world_pose_out` (up to the wrap of the heading).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    if convention is FrameConvention.ENU_FLU:
+        return enu_pose_to_ned(pose)
+    return _wrapped_heading(_as_vec3(pose, "pose"))
+
+
+def body_out(v3: Any, convention: FrameConvention = FrameConvention.ENU_FLU) -> np.ndarray:
+    """An FRD body vector (velocity ``[u, v, r]`` or wrench ``[X, Y, N]``) in the wire's body frame.
+
+    ENU: :func:`frd_to_flu`; NED: a copy (FRD on the wire).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    if convention is FrameConvention.ENU_FLU:
+        return frd_to_flu(v3)
+    return _as_vec3(v3, "v3")
+
+
+def body_in(v3: Any, convention: FrameConvention = FrameConvention.ENU_FLU) -> np.ndarray:
+    """The FRD body vector of a vector in the wire's body frame (inverse of :func:`body_out`).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    if convention is FrameConvention.ENU_FLU:
+        return flu_to_frd(v3)
+    return _as_vec3(v3, "v3")
+
+
+def world_rate_out(x_dot: Any, convention: FrameConvention = FrameConvention.ENU_FLU
+                   ) -> np.ndarray:
+    """A NED world rate or difference ``[north, east, cw]`` in the wire's world frame.
+
+    ENU: :func:`ned_rate_to_enu`; NED: a copy.
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    if convention is FrameConvention.ENU_FLU:
+        return ned_rate_to_enu(x_dot)
+    return _as_vec3(x_dot, "x_dot")
+
+
+def world_rate_in(x_dot: Any, convention: FrameConvention = FrameConvention.ENU_FLU
+                  ) -> np.ndarray:
+    """The NED world rate of a rate in the wire's world frame (inverse of :func:`world_rate_out`).
+
+    Raises:
+        ValueError: if the last dimension is not 3.
+    """
+    if convention is FrameConvention.ENU_FLU:
+        return enu_rate_to_ned(x_dot)
+    return _as_vec3(x_dot, "x_dot")
+
+
+def _wrapped_heading(eta: np.ndarray) -> np.ndarray:
+    """``eta`` (a new array) with its heading wrapped to ``(-pi, pi]``."""
+    if eta.ndim == 1:  # one pose: scalar arithmetic, as the ENU map
+        eta[2] = wrap_angle(float(eta[2]))
+    else:
+        eta[..., 2] = wrap_angle(eta[..., 2])
+    return eta

@@ -1,8 +1,9 @@
 """``nav_msgs/Odometry`` <-> Fossen state (world NED pose ``eta``, body FRD velocity ``nu``).
 
 The pose is in the world frame (``odom``, ENU on the wire), the twist in the child frame
-(``base_link``, FLU on the wire, REP-105); hence an empty ``child_frame_id`` is refused when
-reading. Out-of-plane components are written as 0 and, when read, must be finite but are
+(``base_link``, FLU on the wire, REP-105), or NED / FRD with
+:attr:`~usv_msgs_py.frames.FrameConvention.NED_FRD`; hence an empty ``child_frame_id`` is refused
+when reading. Out-of-plane components are written as 0 and, when read, must be finite but are
 otherwise ignored (see :mod:`usv_msgs_py.conventions`). Covariances are zero unless given
 (:func:`odometry_from_state`) and read separately (:func:`covariances_from_odometry`), with the
 index and sign maps of :mod:`usv_msgs_py.covariance`. Needs ``nav_msgs``.
@@ -27,7 +28,7 @@ from usv_msgs_py.covariance import (
     twist_covariance_from_ros,
     twist_covariance_to_ros,
 )
-from usv_msgs_py.frames import frd_to_flu
+from usv_msgs_py.frames import FrameConvention, body_out
 from usv_msgs_py.stamps import seconds_to_time
 from usv_msgs_py.wire import state_from_fields, write_pose
 
@@ -47,6 +48,7 @@ def odometry_from_state(
     pose_covariance: Any = None,
     twist_covariance: Any = None,
     unobserved: float = UNOBSERVED_VARIANCE,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> Odometry:
     """Build a ``nav_msgs/Odometry`` from a Fossen state.
 
@@ -66,6 +68,8 @@ def odometry_from_state(
         pose_covariance: (3, 3) covariance of ``eta`` (NED), or None.
         twist_covariance: (3, 3) covariance of ``nu`` (FRD), or None.
         unobserved: variance written for the unused axes of a given covariance.
+        convention: the frames of the wire (NED/FRD: pose, twist and covariances as they are;
+            the quaternion is the yaw quaternion of ``psi``).
 
     Returns:
         The Odometry message.
@@ -73,19 +77,20 @@ def odometry_from_state(
     Raises:
         ValueError: on a wrong shape, non-finite values or a negative stamp.
     """
-    flu = frd_to_flu(vec3_in(nu, "nu"))
+    flu = body_out(vec3_in(nu, "nu"), convention)
     msg = Odometry()
     msg.header.stamp = seconds_to_time(stamp_s)
     msg.header.frame_id = frame_id
     msg.child_frame_id = child_frame_id
-    write_pose(msg.pose.pose, eta)
+    write_pose(msg.pose.pose, eta, convention)
     lin, ang = msg.twist.twist.linear, msg.twist.twist.angular
     lin.x, lin.y, lin.z = float(flu[0]), float(flu[1]), 0.0
     ang.x, ang.y, ang.z = 0.0, 0.0, float(flu[2])
     if pose_covariance is not None:
-        msg.pose.covariance = pose_covariance_to_ros(pose_covariance, unobserved)
+        msg.pose.covariance = pose_covariance_to_ros(pose_covariance, unobserved, convention)
     if twist_covariance is not None:
-        msg.twist.covariance = twist_covariance_to_ros(twist_covariance, unobserved)
+        msg.twist.covariance = twist_covariance_to_ros(twist_covariance, unobserved,
+                                                       convention)
     return msg
 
 
@@ -93,6 +98,7 @@ def state_from_odometry(
     msg: Odometry,
     frame_id: str | None = WORLD_FRAME,
     child_frame_id: str | None = BODY_FRAME,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Read a Fossen state from a ``nav_msgs/Odometry`` (pose ENU, twist FLU).
 
@@ -103,6 +109,7 @@ def state_from_odometry(
         frame_id: expected ``header.frame_id`` (``None``: not checked).
         child_frame_id: expected ``child_frame_id`` (``None``: not checked; an empty one is
             refused otherwise).
+        convention: the frames of the wire.
 
     Returns:
         ``(eta, nu, stamp_s)``: world NED pose ``[x m, y m, psi rad]``, body FRD velocity
@@ -117,10 +124,12 @@ def state_from_odometry(
     return state_from_fields(msg.header.frame_id, msg.child_frame_id, stamp.sec,
                              stamp.nanosec, (p.x, p.y, p.z), (q.x, q.y, q.z, q.w),
                              (lin.x, lin.y, lin.z), (ang.x, ang.y, ang.z), frame_id,
-                             child_frame_id)
+                             child_frame_id, convention)
 
 
-def covariances_from_odometry(msg: Odometry) -> tuple[np.ndarray, np.ndarray]:
+def covariances_from_odometry(msg: Odometry,
+                              convention: FrameConvention = FrameConvention.ENU_FLU
+                              ) -> tuple[np.ndarray, np.ndarray]:
     """The planar covariances of a ``nav_msgs/Odometry``, in Fossen frames.
 
     Only the x, y, rot z entries are read; the blocks are returned as found (not validated).
@@ -129,5 +138,5 @@ def covariances_from_odometry(msg: Odometry) -> tuple[np.ndarray, np.ndarray]:
         ``(pose_covariance, twist_covariance)``: (3, 3) covariance of ``[x, y, psi]`` (NED) and
         of ``[u, v, r]`` (FRD).
     """
-    return (pose_covariance_from_ros(msg.pose.covariance),
-            twist_covariance_from_ros(msg.twist.covariance))
+    return (pose_covariance_from_ros(msg.pose.covariance, convention),
+            twist_covariance_from_ros(msg.twist.covariance, convention))

@@ -1,8 +1,9 @@
 """``nav_msgs/Path`` <-> sampled NED reference trajectory (desired times and poses).
 
 Each ``PoseStamped`` of the path is stamped with the time at which its pose is desired; the
-stamps are strictly increasing. Poses are world ENU on the wire (``odom``) and NED in the
-core (see :mod:`usv_msgs_py.conventions`). Needs ``nav_msgs`` and ``geometry_msgs``.
+stamps are strictly increasing. Poses are world ENU on the wire (``odom``; NED with
+:attr:`~usv_msgs_py.frames.FrameConvention.NED_FRD`) and NED in the core (see
+:mod:`usv_msgs_py.conventions`). Needs ``nav_msgs`` and ``geometry_msgs``.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Path
 
 from usv_msgs_py.conventions import WORLD_FRAME
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.path_arrays import reference_from_arrays
 from usv_msgs_py.stamps import nanoseconds_to_time, seconds_to_time
 from usv_msgs_py.wire import path_fields_from_reference
@@ -29,6 +31,7 @@ def path_from_reference(
     poses_ned: Any,
     frame_id: str = WORLD_FRAME,
     header_stamp_s: float | None = None,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> Path:
     """Build a ``nav_msgs/Path`` (world ENU) from a sampled NED reference trajectory.
 
@@ -41,6 +44,7 @@ def path_from_reference(
         poses_ned: desired NED poses ``[x m, y m, psi rad]``, shape ``(N, 3)``.
         frame_id: world frame id of the path and of every pose.
         header_stamp_s: stamp [s] of the Path header; defaults to ``stamps_s[0]``.
+        convention: the frames of the wire.
 
     Returns:
         The Path message.
@@ -49,7 +53,7 @@ def path_from_reference(
         ValueError: on inconsistent shapes, an empty reference, non-finite values, negative
             or non-increasing stamps.
     """
-    ns, position, orientation = path_fields_from_reference(stamps_s, poses_ned)
+    ns, position, orientation = path_fields_from_reference(stamps_s, poses_ned, convention)
     msg = Path()
     msg.header.frame_id = frame_id
     msg.header.stamp = (nanoseconds_to_time(ns[0]) if header_stamp_s is None
@@ -68,7 +72,8 @@ def path_from_reference(
 
 
 def reference_from_path(
-    msg: Path, frame_id: str | None = WORLD_FRAME
+    msg: Path, frame_id: str | None = WORLD_FRAME,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Read a sampled NED reference trajectory from a ``nav_msgs/Path`` in world ENU.
 
@@ -80,6 +85,7 @@ def reference_from_path(
     Args:
         msg: the message.
         frame_id: expected frame id (``None``: not checked).
+        convention: the frames of the wire.
 
     Returns:
         ``(stamps_s, poses_ned)``: desired times [s], shape ``(N,)``, strictly increasing,
@@ -104,4 +110,4 @@ def reference_from_path(
         position[k] = (p.x, p.y, p.z)
         orientation[k] = (q.x, q.y, q.z, q.w)
     return reference_from_arrays(msg.header.frame_id, frames, sec, nanosec, position,
-                                 orientation, frame_id)
+                                 orientation, frame_id, convention)

@@ -29,7 +29,7 @@ from usv_msgs_py.conventions import (
     stamp_nanoseconds,
     yaw_of,
 )
-from usv_msgs_py.frames import QUATERNION_NORM_EPS, enu_pose_to_ned
+from usv_msgs_py.frames import QUATERNION_NORM_EPS, FrameConvention, world_pose_in
 from usv_sim.kinematics import wrap_angle
 
 __all__ = ["reference_from_arrays", "stamps_to_seconds"]
@@ -83,7 +83,7 @@ def stamps_to_seconds(ns: np.ndarray) -> np.ndarray:
 
 
 def _yaw_flagged(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """ENU yaw [rad] of quaternions ``(N, 4)`` ``[x, y, z, w]`` and a mask of doubtful rows.
+    """Wire yaw [rad] of quaternions ``(N, 4)`` ``[x, y, z, w]`` and a mask of doubtful rows.
 
     The same operations as :func:`usv_msgs_py.frames.quaternion_to_yaw`, row by row.
     """
@@ -107,6 +107,7 @@ def reference_from_arrays(
     position: Any,
     orientation: Any,
     frame_id: str | None,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Validate a Path's fields and return its sampled NED reference.
 
@@ -115,10 +116,11 @@ def reference_from_arrays(
         pose_frames: every distinct pose ``header.frame_id`` -> index of its first pose.
         sec: pose stamps' ``sec``, shape ``(N,)`` (integers).
         nanosec: pose stamps' ``nanosec``, shape ``(N,)`` (integers).
-        position: pose positions ``[x, y, z]`` (world ENU) [m], shape ``(N, 3)``.
-        orientation: pose quaternions ``[x, y, z, w]`` (world ENU), shape ``(N, 4)``.
+        position: pose positions ``[x, y, z]`` (wire world frame) [m], shape ``(N, 3)``.
+        orientation: pose quaternions ``[x, y, z, w]`` (wire world frame), shape ``(N, 4)``.
         frame_id: expected frame id (``None``: not checked); an empty pose frame id
             inherits the path's.
+        convention: the frames of the wire.
 
     Returns:
         ``(stamps_s, poses_ned)``: desired times [s], shape ``(N,)``, strictly increasing,
@@ -149,8 +151,8 @@ def reference_from_arrays(
     for k in sorted({*bad_frames, *flagged.tolist()}):
         yaw[k] = _check_pose(k, bad_frames.get(k), frame_id, sec[k], nanosec[k],
                              ns[k - 1] if k else None, position[k], orientation[k])
-    enu = np.column_stack([position[:, 0], position[:, 1], yaw])
-    return stamps_to_seconds(ns), enu_pose_to_ned(enu)
+    wire = np.column_stack([position[:, 0], position[:, 1], yaw])
+    return stamps_to_seconds(ns), world_pose_in(wire, convention)
 
 
 def _frame_ok(actual: str, expected: str) -> bool:
@@ -164,7 +166,7 @@ def _frame_ok(actual: str, expected: str) -> bool:
 def _check_pose(k: int, bad_frame: str | None, frame_id: str | None, sec: int, nanosec: int,
                 previous_ns: int | None, position: np.ndarray, orientation: np.ndarray
                 ) -> float:
-    """Scalar rules for pose ``k``: raise the first that fails, else return its ENU yaw."""
+    """Scalar rules for pose ``k``: raise the first that fails, else return its wire yaw."""
     if bad_frame is not None:
         check_frame(bad_frame, frame_id, f"poses[{k}].header.frame_id")
     try:

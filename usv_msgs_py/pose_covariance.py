@@ -21,6 +21,7 @@ from usv_msgs_py.covariance import (
     pose_covariance_from_ros,
     pose_covariance_to_ros,
 )
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
 from usv_msgs_py.wire import read_pose, write_pose
 
@@ -33,6 +34,7 @@ def pose_with_covariance_from_pose(
     stamp_s: float,
     frame_id: str = WORLD_FRAME,
     unobserved: float = UNOBSERVED_VARIANCE,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> PoseWithCovarianceStamped:
     """Build a ``geometry_msgs/PoseWithCovarianceStamped`` (world ENU) from a NED pose.
 
@@ -46,6 +48,7 @@ def pose_with_covariance_from_pose(
         stamp_s: Header stamp [s] (the sample time of the pose), non-negative.
         frame_id: World frame id.
         unobserved: Variance written for z [m^2], roll and pitch [rad^2].
+        convention: The frames of the wire (NED: the pose and covariance as they are).
 
     Raises:
         ValueError: On a wrong shape, a non-finite pose or a negative stamp.
@@ -53,14 +56,15 @@ def pose_with_covariance_from_pose(
     msg = PoseWithCovarianceStamped()
     msg.header.stamp = seconds_to_time(stamp_s)
     msg.header.frame_id = frame_id
-    write_pose(msg.pose.pose, eta)
-    msg.pose.covariance = pose_covariance_to_ros(covariance, unobserved)
+    write_pose(msg.pose.pose, eta, convention)
+    msg.pose.covariance = pose_covariance_to_ros(covariance, unobserved, convention)
     return msg
 
 
 def pose_from_pose_with_covariance(
     msg: PoseWithCovarianceStamped,
     frame_id: str | None = WORLD_FRAME,
+    convention: FrameConvention = FrameConvention.ENU_FLU,
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """Read a NED pose, its 3x3 covariance and the stamp from a ``PoseWithCovarianceStamped``.
 
@@ -70,6 +74,7 @@ def pose_from_pose_with_covariance(
     Args:
         msg: The message (pose in world ENU).
         frame_id: Expected ``header.frame_id`` (``None``: not checked).
+        convention: The frames of the wire.
 
     Returns:
         ``(eta, covariance, stamp_s)``: NED pose ``[x m, y m, psi rad]`` (psi wrapped to
@@ -81,5 +86,5 @@ def pose_from_pose_with_covariance(
     """
     check_frame(msg.header.frame_id, frame_id, "header.frame_id")
     stamp_s = time_to_seconds(msg.header.stamp)
-    eta = read_pose(msg.pose.pose)
-    return eta, pose_covariance_from_ros(msg.pose.covariance), stamp_s
+    eta = read_pose(msg.pose.pose, convention)
+    return eta, pose_covariance_from_ros(msg.pose.covariance, convention), stamp_s

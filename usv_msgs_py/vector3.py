@@ -6,7 +6,9 @@ uncertainty in world coordinates, ``eta_dot``) goes through
 :func:`~usv_msgs_py.frames.ned_rate_to_enu` and is stamped in ``odom``; a *body*-frame
 3-vector (``[u, v, r]``-like, ``[X, Y, N]``-like) goes through
 :func:`~usv_msgs_py.frames.frd_to_flu` and is stamped in ``base_link``. Vector3 ``x, y, z``
-then carries ``[first, second, angular]`` components. Needs ``geometry_msgs``.
+then carries ``[first, second, angular]`` components. With
+:attr:`~usv_msgs_py.frames.FrameConvention.NED_FRD` on the wire both pass as they are.
+Needs ``geometry_msgs``.
 """
 
 from __future__ import annotations
@@ -17,7 +19,13 @@ import numpy as np
 from geometry_msgs.msg import Vector3, Vector3Stamped
 
 from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, check_finite, check_frame, vec3_in
-from usv_msgs_py.frames import enu_rate_to_ned, flu_to_frd, frd_to_flu, ned_rate_to_enu
+from usv_msgs_py.frames import (
+    FrameConvention,
+    body_in,
+    body_out,
+    world_rate_in,
+    world_rate_out,
+)
 from usv_msgs_py.stamps import seconds_to_time, time_to_seconds
 
 __all__ = [
@@ -31,17 +39,18 @@ __all__ = [
 
 #: Which frame a diagnostics 3-vector is in: world NED (rate/difference) or body FRD.
 VectorKind = Literal["world", "body"]
+ENU = FrameConvention.ENU_FLU
 
 
 def _kind_maps(kind: VectorKind):
     if kind == "world":
-        return ned_rate_to_enu, enu_rate_to_ned, WORLD_FRAME
+        return world_rate_out, world_rate_in, WORLD_FRAME
     if kind == "body":
-        return frd_to_flu, flu_to_frd, BODY_FRAME
+        return body_out, body_in, BODY_FRAME
     raise ValueError(f"kind must be 'world' or 'body', got {kind!r}")
 
 
-def vector3_from_array(v: Any, kind: VectorKind) -> Vector3:
+def vector3_from_array(v: Any, kind: VectorKind, convention: FrameConvention = ENU) -> Vector3:
     """Build a ``geometry_msgs/Vector3`` on the wire from a Fossen-frame 3-vector.
 
     Args:
@@ -50,6 +59,7 @@ def vector3_from_array(v: Any, kind: VectorKind) -> Vector3:
             FRD ``[forward, starboard, cw]``, converted with
             :func:`~usv_msgs_py.frames.frd_to_flu`.
         kind: ``"world"`` or ``"body"``.
+        convention: the frames of the wire.
 
     Returns:
         The Vector3 (``x, y`` linear-like components, ``z`` the angular one).
@@ -58,11 +68,12 @@ def vector3_from_array(v: Any, kind: VectorKind) -> Vector3:
         ValueError: on a wrong shape, non-finite values or an unknown ``kind``.
     """
     to_wire, _, _ = _kind_maps(kind)
-    w = to_wire(vec3_in(v, "v"))
+    w = to_wire(vec3_in(v, "v"), convention)
     return Vector3(x=float(w[0]), y=float(w[1]), z=float(w[2]))
 
 
-def array_from_vector3(msg: Vector3, kind: VectorKind) -> np.ndarray:
+def array_from_vector3(msg: Vector3, kind: VectorKind, convention: FrameConvention = ENU
+                       ) -> np.ndarray:
     """Read a Fossen-frame 3-vector from a wire ``geometry_msgs/Vector3``.
 
     The inverse of :func:`vector3_from_array`.
@@ -70,6 +81,7 @@ def array_from_vector3(msg: Vector3, kind: VectorKind) -> np.ndarray:
     Args:
         msg: the message.
         kind: ``"world"`` (ENU -> NED rate map) or ``"body"`` (FLU -> FRD).
+        convention: the frames of the wire.
 
     Returns:
         The 3-vector in NED (world) or FRD (body).
@@ -80,11 +92,12 @@ def array_from_vector3(msg: Vector3, kind: VectorKind) -> np.ndarray:
     """
     _, from_wire, _ = _kind_maps(kind)
     check_finite((msg.x, msg.y, msg.z), "vector3")
-    return from_wire([msg.x, msg.y, msg.z])
+    return from_wire([msg.x, msg.y, msg.z], convention)
 
 
 def vector3_stamped_from_array(
-    v: Any, stamp_s: float, kind: VectorKind, frame_id: str | None = None
+    v: Any, stamp_s: float, kind: VectorKind, frame_id: str | None = None,
+    convention: FrameConvention = ENU,
 ) -> Vector3Stamped:
     """Build a ``geometry_msgs/Vector3Stamped`` from a Fossen-frame 3-vector.
 
@@ -93,6 +106,7 @@ def vector3_stamped_from_array(
         stamp_s: header stamp [s], non-negative.
         kind: ``"world"`` or ``"body"``.
         frame_id: header frame id; defaults to ``"odom"`` (world) or ``"base_link"`` (body).
+        convention: the frames of the wire.
 
     Returns:
         The Vector3Stamped message.
@@ -104,12 +118,13 @@ def vector3_stamped_from_array(
     msg = Vector3Stamped()
     msg.header.stamp = seconds_to_time(stamp_s)
     msg.header.frame_id = default_frame if frame_id is None else frame_id
-    msg.vector = vector3_from_array(v, kind)
+    msg.vector = vector3_from_array(v, kind, convention)
     return msg
 
 
 def array_from_vector3_stamped(
-    msg: Vector3Stamped, kind: VectorKind, frame_id: str | None = None
+    msg: Vector3Stamped, kind: VectorKind, frame_id: str | None = None,
+    convention: FrameConvention = ENU,
 ) -> tuple[np.ndarray, float]:
     """Read a Fossen-frame 3-vector and its stamp from a ``geometry_msgs/Vector3Stamped``.
 
@@ -117,6 +132,7 @@ def array_from_vector3_stamped(
         msg: the message.
         kind: ``"world"`` or ``"body"``.
         frame_id: expected frame id; defaults to ``"odom"`` (world) or ``"base_link"`` (body).
+        convention: the frames of the wire.
 
     Returns:
         ``(v, stamp_s)``: the 3-vector in NED (world) or FRD (body), and the stamp [s].
@@ -128,4 +144,4 @@ def array_from_vector3_stamped(
     _, _, default_frame = _kind_maps(kind)
     check_frame(msg.header.frame_id, default_frame if frame_id is None else frame_id,
                  "header.frame_id")
-    return array_from_vector3(msg.vector, kind), time_to_seconds(msg.header.stamp)
+    return array_from_vector3(msg.vector, kind, convention), time_to_seconds(msg.header.stamp)

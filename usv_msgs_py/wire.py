@@ -9,6 +9,10 @@ a ``nav_msgs/Path`` carry:
   nearest ``ns / 1e9``, not as the sender's float;
 * positions, velocities and wrenches only change sign (NED/FRD <-> ENU/FLU), which is exact.
 
+Every piece takes the stack's :class:`~usv_msgs_py.frames.FrameConvention` (REP-103 ENU/FLU
+by default; NED/FRD on a marine stack, where positions and vectors pass unchanged and the
+quaternion is the yaw quaternion of the heading itself).
+
 The message writers and readers (:func:`usv_msgs_py.odometry.odometry_from_state`,
 :func:`~usv_msgs_py.odometry.state_from_odometry`, :func:`usv_msgs_py.path.path_from_reference`
 and :func:`usv_msgs_py.path_arrays.reference_from_arrays`, which the raw-CDR path decoder of
@@ -37,10 +41,11 @@ from usv_msgs_py.conventions import (
     yaw_of_xyzw,
 )
 from usv_msgs_py.frames import (
-    enu_pose_to_ned,
-    flu_to_frd,
-    frd_to_flu,
-    ned_pose_to_enu,
+    FrameConvention,
+    body_in,
+    body_out,
+    world_pose_in,
+    world_pose_out,
     yaw_to_quaternion,
 )
 from usv_msgs_py.path_arrays import reference_from_arrays
@@ -59,37 +64,43 @@ __all__ = [
 ]
 
 Quaternion = tuple[float, float, float, float]
+ENU = FrameConvention.ENU_FLU
 
 
-def pose_to_wire(eta: Any) -> tuple[float, float, Quaternion]:
-    """ENU position ``(x east, y north)`` [m] and yaw quaternion ``(x, y, z, w)`` of a NED pose.
+def pose_to_wire(eta: Any, convention: FrameConvention = ENU
+                 ) -> tuple[float, float, Quaternion]:
+    """Wire position ``(x, y)`` [m] and yaw quaternion ``(x, y, z, w)`` of a NED pose.
 
-    Raises:
-        ValueError: on a wrong shape or non-finite values.
-    """
-    enu = ned_pose_to_enu(vec3_in(eta, "eta"))
-    return float(enu[0]), float(enu[1]), yaw_to_quaternion(float(enu[2]))
-
-
-def pose_from_wire(x_east: float, y_north: float, yaw_enu: float) -> np.ndarray:
-    """NED pose ``[x m, y m, psi rad]`` of an ENU position and the yaw read from a quaternion."""
-    return enu_pose_to_ned([x_east, y_north, yaw_enu])
-
-
-def write_pose(pose: Any, eta: Any) -> None:
-    """Write a NED pose into a ``geometry_msgs/Pose``-like ``pose`` (ENU, z = 0) in place.
+    ENU: ``(x east, y north)`` and the quaternion of ``pi/2 - psi``; NED: ``(x north, y east)``
+    and the quaternion of ``psi``.
 
     Raises:
         ValueError: on a wrong shape or non-finite values.
     """
-    x, y, q = pose_to_wire(eta)
+    wire = world_pose_out(vec3_in(eta, "eta"), convention)
+    return float(wire[0]), float(wire[1]), yaw_to_quaternion(float(wire[2]))
+
+
+def pose_from_wire(x: float, y: float, yaw: float, convention: FrameConvention = ENU
+                   ) -> np.ndarray:
+    """NED pose ``[x m, y m, psi rad]`` of a wire position and the yaw read from a quaternion."""
+    return world_pose_in([x, y, yaw], convention)
+
+
+def write_pose(pose: Any, eta: Any, convention: FrameConvention = ENU) -> None:
+    """Write a NED pose into a ``geometry_msgs/Pose``-like ``pose`` (wire frame, z = 0) in place.
+
+    Raises:
+        ValueError: on a wrong shape or non-finite values.
+    """
+    x, y, q = pose_to_wire(eta, convention)
     pose.position.x, pose.position.y, pose.position.z = x, y, 0.0
     o = pose.orientation
     o.x, o.y, o.z, o.w = q
 
 
-def read_pose(pose: Any) -> np.ndarray:
-    """NED pose ``[x m, y m, psi rad]`` of a ``geometry_msgs/Pose``-like ``pose`` (world ENU).
+def read_pose(pose: Any, convention: FrameConvention = ENU) -> np.ndarray:
+    """NED pose ``[x m, y m, psi rad]`` of a ``geometry_msgs/Pose``-like ``pose`` (wire world).
 
     z and roll/pitch are ignored but must be finite.
 
@@ -98,24 +109,26 @@ def read_pose(pose: Any) -> np.ndarray:
             x-axis-vertical quaternion.
     """
     p, q = pose.position, pose.orientation
-    return pose_from_fields((p.x, p.y, p.z), (q.x, q.y, q.z, q.w))
+    return pose_from_fields((p.x, p.y, p.z), (q.x, q.y, q.z, q.w), convention)
 
 
-def pose_from_fields(position: Sequence[float], orientation: Sequence[float]) -> np.ndarray:
-    """NED pose of a Pose's fields: ENU ``position (x, y, z)`` [m], ``orientation (x, y, z, w)``.
+def pose_from_fields(position: Sequence[float], orientation: Sequence[float],
+                     convention: FrameConvention = ENU) -> np.ndarray:
+    """NED pose of a Pose's fields: wire ``position (x, y, z)`` [m], ``orientation (x, y, z, w)``.
 
     Raises:
         InvalidMessage: as :func:`read_pose`.
     """
     check_finite(position, "pose position")
     return pose_from_wire(position[0], position[1],
-                          yaw_of_xyzw(orientation, "pose orientation"))
+                          yaw_of_xyzw(orientation, "pose orientation"), convention)
 
 
 def state_from_fields(frame: str, child_frame: str, sec: int, nanosec: int,
                       position: Sequence[float], orientation: Sequence[float],
                       linear: Sequence[float], angular: Sequence[float],
-                      frame_id: str | None, child_frame_id: str | None
+                      frame_id: str | None, child_frame_id: str | None,
+                      convention: FrameConvention = ENU
                       ) -> tuple[np.ndarray, np.ndarray, float]:
     """The rules of :func:`usv_msgs_py.odometry.state_from_odometry` on an Odometry's fields.
 
@@ -128,12 +141,13 @@ def state_from_fields(frame: str, child_frame: str, sec: int, nanosec: int,
         child_frame: ``child_frame_id``.
         sec: stamp seconds.
         nanosec: stamp nanoseconds.
-        position: ENU pose position [m].
+        position: pose position [m] (wire world frame).
         orientation: its quaternion ``(x, y, z, w)``.
-        linear: FLU twist linear [m/s].
-        angular: FLU twist angular [rad/s].
+        linear: twist linear [m/s] (wire body frame).
+        angular: twist angular [rad/s] (wire body frame).
         frame_id: expected frame id (``None``: not checked).
         child_frame_id: expected child frame id (``None``: not checked).
+        convention: the frames of the wire.
 
     Returns:
         ``(eta, nu, stamp_s)`` as :func:`~usv_msgs_py.odometry.state_from_odometry`.
@@ -144,9 +158,9 @@ def state_from_fields(frame: str, child_frame: str, sec: int, nanosec: int,
     check_frame(frame, frame_id, "header.frame_id")
     check_frame(child_frame, child_frame_id, "child_frame_id")
     stamp_s = stamp_nanoseconds(sec, nanosec) / NS_PER_S
-    eta = pose_from_fields(position, orientation)
+    eta = pose_from_fields(position, orientation, convention)
     check_finite((*linear, *angular), "twist")
-    return eta, flu_to_frd([linear[0], linear[1], angular[2]]), stamp_s
+    return eta, body_in([linear[0], linear[1], angular[2]], convention), stamp_s
 
 
 def seconds_through_stamp(t: float) -> float:
@@ -154,7 +168,7 @@ def seconds_through_stamp(t: float) -> float:
     return seconds_to_nanoseconds(t) / NS_PER_S
 
 
-def state_through_odometry(eta: Any, nu: Any, t: float
+def state_through_odometry(eta: Any, nu: Any, t: float, convention: FrameConvention = ENU
                            ) -> tuple[np.ndarray, np.ndarray, float]:
     """``(eta, nu, t)`` as a controller reads them back from the Odometry written of them.
 
@@ -162,26 +176,29 @@ def state_through_odometry(eta: Any, nu: Any, t: float
         eta: world NED pose ``[x m, y m, psi rad]``.
         nu: body FRD velocity ``[u m/s, v m/s, r rad/s]``.
         t: stamp [s], non-negative.
+        convention: the frames of the wire.
     """
     pose = SimpleNamespace(position=SimpleNamespace(), orientation=SimpleNamespace())
-    write_pose(pose, eta)
-    flu = frd_to_flu(vec3_in(nu, "nu"))
-    eta_in = read_pose(pose)
-    nu_in = flu_to_frd([float(flu[0]), float(flu[1]), float(flu[2])])
+    write_pose(pose, eta, convention)
+    wire = body_out(vec3_in(nu, "nu"), convention)
+    eta_in = read_pose(pose, convention)
+    nu_in = body_in([float(wire[0]), float(wire[1]), float(wire[2])], convention)
     return eta_in, nu_in, seconds_through_stamp(t)
 
 
-def path_fields_from_reference(stamps_s: Any, poses_ned: Any
+def path_fields_from_reference(stamps_s: Any, poses_ned: Any,
+                               convention: FrameConvention = ENU
                                ) -> tuple[list[int], np.ndarray, np.ndarray]:
-    """The fields of a Path of a sampled NED reference: stamps, ENU positions, quaternions.
+    """The fields of a Path of a sampled NED reference: stamps, wire positions, quaternions.
 
     Args:
         stamps_s: desired times [s], shape ``(N,)``, N >= 1, non-negative and strictly
             increasing (also after rounding to nanoseconds).
         poses_ned: desired NED poses ``[x m, y m, psi rad]``, shape ``(N, 3)``.
+        convention: the frames of the wire.
 
     Returns:
-        ``(ns, position, orientation)``: integer nanosecond stamps, ENU positions
+        ``(ns, position, orientation)``: integer nanosecond stamps, wire positions
         ``(N, 3)`` [m] (z = 0) and yaw quaternions ``(N, 4)`` ``[x, y, z, w]``.
 
     Raises:
@@ -200,21 +217,22 @@ def path_fields_from_reference(stamps_s: Any, poses_ned: Any
     for k in range(1, len(ns)):
         if ns[k] <= ns[k - 1]:
             raise ValueError(f"stamps_s not strictly increasing at index {k}")
-    enu = ned_pose_to_enu(poses)
+    wire = world_pose_out(poses, convention)
     position = np.zeros((stamps.size, 3))
-    position[:, :2] = enu[:, :2]
-    orientation = np.array([yaw_to_quaternion(float(yaw)) for yaw in enu[:, 2]])
+    position[:, :2] = wire[:, :2]
+    orientation = np.array([yaw_to_quaternion(float(yaw)) for yaw in wire[:, 2]])
     return ns, position, orientation
 
 
-def reference_through_path(stamps_s: Any, poses_ned: Any, frame_id: str = WORLD_FRAME
+def reference_through_path(stamps_s: Any, poses_ned: Any, frame_id: str = WORLD_FRAME,
+                           convention: FrameConvention = ENU
                            ) -> tuple[np.ndarray, np.ndarray]:
     """``(stamps_s, poses_ned)`` as a controller node reads them from the Path written of them.
 
     The Path is built as :func:`usv_msgs_py.path.path_from_reference` builds it and read as
     the node's raw-CDR decoder reads it (:func:`usv_msgs_py.path_arrays.reference_from_arrays`).
     """
-    ns, position, orientation = path_fields_from_reference(stamps_s, poses_ned)
+    ns, position, orientation = path_fields_from_reference(stamps_s, poses_ned, convention)
     sec, nanosec = np.divmod(np.asarray(ns, dtype=np.int64), NS_PER_S)
     return reference_from_arrays(frame_id, {frame_id: 0}, sec, nanosec, position, orientation,
-                                 frame_id)
+                                 frame_id, convention)

@@ -80,6 +80,7 @@ def _bag_analyze(args: argparse.Namespace) -> int:
     from usv_control.bags.info import open_bag_file
     from usv_control.bags.runlog import runlog_from_bag
     from usv_control.config.scenario import load_scenario
+    from usv_msgs_py.frames import FrameConvention
 
     bags = list(args.bags)
     names = list(args.names) if args.names else [Path(b).resolve().name for b in bags]
@@ -89,7 +90,8 @@ def _bag_analyze(args: argparse.Namespace) -> int:
     for bag, name in zip(bags, names):
         folder, _ = open_bag_file(bag)
         logs.append(runlog_from_bag(folder, name, args.namespace,
-                                    meta={"description": f"from bag {folder}"}))
+                                    meta={"description": f"from bag {folder}"},
+                                    convention=FrameConvention(args.frames)))
         print(f"{name}: {logs[-1].t.size} steps, {logs[-1].t[-1]:.2f} s from {folder}",
               file=sys.stderr)
     scenario = load_scenario(args.scenario)
@@ -238,6 +240,9 @@ def build_parser() -> argparse.ArgumentParser:
         an.add_argument("--names", nargs="+", default=None, help="run labels (default: "
                         "the bag folder names)")
         an.add_argument("--namespace", default="", help="namespace of the vessel's topics")
+        an.add_argument("--frames", choices=("enu", "ned"), default="enu",
+                        help="frames of the bag's messages: enu (REP-103, default) or ned "
+                        "(world NED, body FRD), the nodes' frame_convention")
         an.add_argument("--scenario", default="config/scenarios/paper.yaml",
                         help="settling bands, steady window and gains for the bound")
         an.add_argument("--no-plots", action="store_true", help="metrics and report only")

@@ -24,6 +24,7 @@ from usv_control.analysis.runlog import RunLog
 from usv_control.bags.reader import read_bag
 from usv_control.control.trajectories import SampledReference
 from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.odometry import state_from_odometry
 from usv_msgs_py.path import reference_from_path
 from usv_msgs_py.path_arrays import stamps_to_seconds
@@ -76,20 +77,22 @@ def _column(stamps_ns: np.ndarray, values: Mapping[int, np.ndarray]) -> np.ndarr
     return out
 
 
-def _vector(msg: Any) -> tuple[np.ndarray, int]:
-    return array_from_vector3(msg.vector, "world"), time_to_nanoseconds(msg.header.stamp)
+def _vector(msg: Any, convention: FrameConvention) -> tuple[np.ndarray, int]:
+    return (array_from_vector3(msg.vector, "world", convention),
+            time_to_nanoseconds(msg.header.stamp))
 
 
-def _body_wrench(msg: Any) -> tuple[np.ndarray, int]:
-    tau, _ = tau_from_wrench_stamped(msg, frame_id=None)
+def _body_wrench(msg: Any, convention: FrameConvention) -> tuple[np.ndarray, int]:
+    tau, _ = tau_from_wrench_stamped(msg, None, convention)
     return tau, time_to_nanoseconds(msg.header.stamp)
 
 
-def _references(paths: Sequence[tuple[int, Any]]) -> list[SampledReference]:
+def _references(paths: Sequence[tuple[int, Any]], convention: FrameConvention
+                ) -> list[SampledReference]:
     refs = []
     for _, msg in paths:
         try:
-            stamps, poses = reference_from_path(msg, frame_id=None)
+            stamps, poses = reference_from_path(msg, None, convention)
             refs.append(SampledReference(stamps, poses))
         except (InvalidMessage, ValueError):
             continue
@@ -97,8 +100,8 @@ def _references(paths: Sequence[tuple[int, Any]]) -> list[SampledReference]:
 
 
 def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "",
-                    meta: Mapping[str, Any] | None = None, state_topic: str = "odom"
-                    ) -> RunLog:
+                    meta: Mapping[str, Any] | None = None, state_topic: str = "odom",
+                    convention: FrameConvention = FrameConvention.ENU_FLU) -> RunLog:
     """Read one run from a bag.
 
     Args:
@@ -110,6 +113,7 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
             ``ground_truth/odom`` when the controller ran on an observer's estimate) is not
             what the commands were computed for, so each ``controller/command`` is then held
             from its stamp until the next one (zero-order hold by stamp).
+        convention: The frames the bag's messages are in (the nodes' ``frame_convention``).
 
     Raises:
         BagContentError: No valid odometry, commands or reference path in the bag.
@@ -123,18 +127,24 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
     states: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     for _, msg in series["odom"]:
         try:
-            eta, nu, _ = state_from_odometry(msg, None, None)
+            eta, nu, _ = state_from_odometry(msg, None, None, convention)
         except InvalidMessage:
             continue
         states.setdefault(time_to_nanoseconds(msg.header.stamp), (eta, nu))
     if not states:
         raise BagContentError(f"{bag}: no valid odometry on {topics['odom']}")
-    refs = _references(series["path"])
+    refs = _references(series["path"], convention)
     if not refs:
         raise BagContentError(f"{bag}: no valid reference path on {topics['path']}")
 
     stamps = np.array(sorted(states), dtype=np.int64)
-    commands = _by_stamp(series["command"], _body_wrench)
+    def world(msg: Any) -> tuple[np.ndarray, int]:
+        return _vector(msg, convention)
+
+    def body(msg: Any) -> tuple[np.ndarray, int]:
+        return _body_wrench(msg, convention)
+
+    commands = _by_stamp(series["command"], body)
     if commands and state_topic != TOPICS["odom"]:
         held = np.array(sorted(commands), dtype=np.int64)
         values = np.array([commands[s] for s in held.tolist()])
@@ -146,7 +156,7 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
         source = topics["command"]
     elif series["cmd"]:
         recv = np.array([t for t, _ in series["cmd"]], dtype=np.int64)
-        values = np.array([tau_from_wrench(m) for _, m in series["cmd"]])
+        values = np.array([tau_from_wrench(m, convention) for _, m in series["cmd"]])
         idx = np.searchsorted(recv, stamps, side="right") - 1
         tau = np.where((idx >= 0)[:, None], values[np.maximum(idx, 0)], np.nan)
         source = topics["cmd"] + " (held from reception time)"
@@ -176,8 +186,8 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
     return RunLog(
         name=name or bag.name, t=t_abs - t_abs[0], eta=eta, nu=nu, x_r=x_r, x_r_dot=x_r_dot,
         x_r_ddot=x_r_ddot, tau=tau, error=error,
-        surface=_column(stamps, _by_stamp(series["surface"], _vector)),
-        f_hat=_column(stamps, _by_stamp(series["f_hat"], _vector)),
-        f_u=_column(stamps, _by_stamp(series["f_u"], _vector)),
-        delta=_column(stamps, _by_stamp(series["delta"], _body_wrench)),
+        surface=_column(stamps, _by_stamp(series["surface"], world)),
+        f_hat=_column(stamps, _by_stamp(series["f_hat"], world)),
+        f_u=_column(stamps, _by_stamp(series["f_u"], world)),
+        delta=_column(stamps, _by_stamp(series["delta"], body)),
         meta=info)

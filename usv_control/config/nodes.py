@@ -3,7 +3,8 @@
 Each field carries its declaration (description, valid range) for the nodes.
 
 Positions and headings here are in the world NED frame of the paper (x north, y east, psi
-clockwise from north); the messages on the wire are ENU (see ``usv_msgs_py``).
+clockwise from north); the messages on the wire are ENU/FLU by default and NED/FRD with
+``frame_convention: ned`` (see ``usv_msgs_py.frames``).
 """
 
 from __future__ import annotations
@@ -29,11 +30,12 @@ from usv_control.estimation import ObserverParams
 from usv_control.params import ParamError, ParamSpec, build, param, specs_of
 from usv_sim.actuators import ACTUATOR_NAMES, CS2_ACTUATORS, CyberShip2ActuatorParams
 from usv_sim.faults import ActuatorFault, FaultKind
-from usv_sim.parameters import PARAMETER_SETS
+from usv_sim.parameters import PARAMETER_SETS, VESSEL_FILE_SUFFIXES
 from usv_sim.sensors import SensorParams
 
 __all__ = [
-    "ACTUATOR_PREFIX", "ALLOCATION_PREFIX", "AVAILABLE_PREFIX", "ActuatorLimitsConfig",
+    "ACTUATOR_PREFIX", "ALLOCATION_PREFIX", "CONVENTIONS", "AVAILABLE_PREFIX",
+    "ActuatorLimitsConfig",
     "AllocatorNodeConfig", "available_param_specs",
     "InputMode", "actuators_from_values", "allocator_param_specs", "allocator_settings",
     "simulator_actuator_param_specs",
@@ -45,6 +47,13 @@ __all__ = [
     "simulator_fault_param_specs", "simulator_param_specs",
     "simulator_sensor_param_specs", "split_build", "trajectory_param_specs",
 ]
+
+#: The values of ``frame_convention`` (those of ``usv_msgs_py.frames.FrameConvention``; the
+#: core names them, the nodes convert).
+CONVENTIONS = ("enu", "ned")
+#: What ``frame_convention`` means, the same on every node.
+CONVENTION_HELP = ("frames of the messages: enu (REP-103: world ENU, body FLU) or ned "
+                   "(marine: world NED, body FRD, quaternion of the heading)")
 
 
 @dataclass(frozen=True)
@@ -125,8 +134,12 @@ class ControllerNodeConfig:
     trigger: Trigger = param(Trigger.TIMER, "timer (fixed rate) or odometry (lockstep)")
     input_timeout_s: float = param(0.5, "zero thrust after this long without a valid state "
                                    "or reference [s]", 0.0, 60.0, open_low=True)
-    world_frame: str = param("odom", "expected header.frame_id of odometry and path (ENU)")
-    body_frame: str = param("base_link", "expected child_frame_id of odometry (FLU)")
+    world_frame: str = param("odom", "expected header.frame_id of odometry and path")
+    frame_convention: str = param("enu", CONVENTION_HELP, choices=CONVENTIONS)
+    body_frame: str = param("base_link", "expected child_frame_id of odometry")
+    odom_topic: str = param("odom", "topic of the vessel's nav_msgs/Odometry (remappable)")
+    path_topic: str = param("reference_path", "topic of the nav_msgs/Path reference")
+    command_topic: str = param("cmd_wrench", "topic of the geometry_msgs/Wrench command")
     diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
     diagnostics_decimation: int = param(1, "publish controller/* vectors every n-th step",
                                         1, 10000)
@@ -174,8 +187,12 @@ class SimulatorNodeConfig:
                               "(wall time) [s]", 0.0, 60.0, open_low=True)
     stop_after_s: float = param(0.0, "end the simulation at this simulated time [s]; "
                                 "0 = run until stopped", 0.0, 1e7)
-    world_frame: str = param("odom", "header.frame_id of the odometry (ENU)")
-    body_frame: str = param("base_link", "child_frame_id of the odometry (FLU)")
+    world_frame: str = param("odom", "header.frame_id of the odometry")
+    frame_convention: str = param("enu", CONVENTION_HELP, choices=CONVENTIONS)
+    odom_topic: str = param("odom", "topic of the nav_msgs/Odometry out (a lab stack's name)")
+    command_topic: str = param("cmd_wrench", "topic of the geometry_msgs/Wrench command in "
+                               "(input_mode body_wrench)")
+    body_frame: str = param("base_link", "child_frame_id of the odometry")
     ground_truth_decimation: int = param(1, "publish ground_truth/* with every n-th state",
                                          1, 10000)
     min_odom_subscribers: int = param(0, "lockstep: publish the first state only when odom "
@@ -209,13 +226,16 @@ class TrajectoryNodeConfig:
                                "start_time_s")
     start_time_s: float = param(0.0, "start time of the reference on the node clock [s]",
                                 0.0, 1e12)
-    world_frame: str = param("odom", "header.frame_id of the path (ENU)")
+    world_frame: str = param("odom", "header.frame_id of the path")
+    frame_convention: str = param("enu", CONVENTION_HELP, choices=CONVENTIONS)
+    path_topic: str = param("reference_path", "topic of the nav_msgs/Path out")
 
 
 def simulator_param_specs() -> list[ParamSpec]:
     """Declarations of every ``usv_simulator`` parameter."""
-    return [ParamSpec("parameter_set", "B_completed", "CyberShip II parameter set",
-                      choices=tuple(PARAMETER_SETS))] + specs_of(SimulatorConfig) + \
+    return [ParamSpec("parameter_set", "B_completed", "vessel model: a CyberShip II preset "
+                      "or a vessel file", choices=tuple(PARAMETER_SETS),
+                      file_suffixes=VESSEL_FILE_SUFFIXES)] + specs_of(SimulatorConfig) + \
         specs_of(SimulatorNodeConfig)
 
 
@@ -342,8 +362,9 @@ class ObserverNodeConfig:
     measurement_timeout_s: float = param(0.5, "stop publishing odom when the newest fused "
                                          "measurement is older than this [s]", 0.0, 60.0,
                                          open_low=True)
-    world_frame: str = param("odom", "header.frame_id of the measurements and of odom (ENU)")
-    body_frame: str = param("base_link", "child_frame_id of the odometry in and out (FLU)")
+    world_frame: str = param("odom", "header.frame_id of the measurements and of odom")
+    frame_convention: str = param("enu", CONVENTION_HELP, choices=CONVENTIONS)
+    body_frame: str = param("base_link", "child_frame_id of the odometry in and out")
     diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
     max_speed_m_s: float = param(10.0, "an estimate faster than this over ground is "
                                  "implausible: not published, the filter restarts [m/s]", 0.0,
@@ -362,7 +383,8 @@ EKF_PREFIX = "ekf."
 def observer_param_specs() -> list[ParamSpec]:
     """Declarations of every ``usv_observer`` parameter (node settings and filter tuning)."""
     return [ParamSpec("nominal_model", "B_completed", "vessel parameter set of the observer's "
-                      "model", choices=tuple(PARAMETER_SETS))] + \
+                      "model", choices=tuple(PARAMETER_SETS),
+                      file_suffixes=VESSEL_FILE_SUFFIXES)] + \
         specs_of(ObserverNodeConfig) + specs_of(ObserverParams, EKF_PREFIX)
 
 
@@ -453,9 +475,10 @@ class AllocatorNodeConfig:
                                  "since the last command) from the last one; also the period "
                                  "of the zero commands after an input timeout. Set it to the "
                                  "controller's period [s]", 1e-4, 1.0)
-    world_frame: str = param("odom", "expected header.frame_id of odometry (ENU)")
+    world_frame: str = param("odom", "expected header.frame_id of odometry")
+    frame_convention: str = param("enu", CONVENTION_HELP, choices=CONVENTIONS)
     body_frame: str = param("base_link", "expected child_frame_id of odometry and frame_id "
-                            "of the achieved wrench (FLU)")
+                            "of the achieved wrench")
     diagnostics_period_s: float = param(1.0, "period of /diagnostics status [s]", 0.01, 60.0)
     autostart: bool = param(False, "configure and activate at start (simulation); false on a "
                             "real vessel: commands start only when an operator activates")

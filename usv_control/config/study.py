@@ -34,7 +34,7 @@ from usv_control.control.bounds import total_time_bound
 from usv_control.control.controllers import CONTROLLER_NAMES
 from usv_control.control.controllers.base import AntiWindup
 from usv_control.params import ParamError, ParamSpec, build, flatten, param, take_prefix
-from usv_sim.parameters import PARAMETER_SETS
+from usv_sim.parameters import PARAMETER_SETS, VESSEL_FILE_SUFFIXES
 
 __all__ = ["SECTION", "StudySettings", "load_fixed_time_study", "open_study", "study_section"]
 
@@ -66,9 +66,11 @@ _VARIANT_KEYS = {
     "starts": ParamSpec("starts", 1000, "starts per controller", 1, 1e7),
     "horizon_s": ParamSpec("horizon_s", 40.0, "simulated time [s]", 0.0, 1e5, open_low=True),
     "plant": ParamSpec("plant", "B_completed", "simulated plant",
-                       choices=tuple(PARAMETER_SETS)),
+                       choices=tuple(PARAMETER_SETS),
+                      file_suffixes=VESSEL_FILE_SUFFIXES),
     "nominal_model": ParamSpec("nominal_model", "B_completed", "controllers' model",
-                               choices=tuple(PARAMETER_SETS)),
+                               choices=tuple(PARAMETER_SETS),
+                      file_suffixes=VESSEL_FILE_SUFFIXES),
     "disturbance_scale": ParamSpec("disturbance_scale", 1.0, "factor on eq. 48", 0.0, 100.0),
     "saturation": ParamSpec("saturation", (0.0, 0.0, 0.0), "limits [N, N, N m]", 0.0, 1e6,
                             length=3),

@@ -76,6 +76,7 @@ from usv_control.nodes.common import ParameterSet, analysis_publisher, publish_s
 from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError
 from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.joint_state import faults_from_joint_state, joint_state_from_actuators
 from usv_msgs_py.odometry import state_from_odometry
 from usv_msgs_py.qos import (
@@ -139,6 +140,7 @@ class AllocatorNode(ManagedNode):
         self._max_cost = 0.0                # largest in this diagnostics window [s]
         self._status = ("unconfigured: commanding nothing", DiagnosticStatus.WARN)
         self._reported: dict[int, float] = {}  # the driver's failed units and held values
+        self._faults_msg: JointState | None = None  # its last report, as received
         self._capability: np.ndarray | None = None  # at rest, with the units out of service
         # latched, in every state: a report before configure is not lost
         self._faults_sub = self.create_subscription(JointState, "actuator_faults",
@@ -174,15 +176,20 @@ class AllocatorNode(ManagedNode):
             f"{np.array2string(self._capability, precision=3)} N, N, N m")
 
     def _on_faults(self, msg: JointState) -> None:
+        """The driver's report; read once configured (its signs follow frame_convention)."""
+        self._faults_msg = msg
+        if self.config is not None:
+            self._read_faults()
+            self._apply_availability()
+
+    def _read_faults(self) -> None:
         try:
-            self._reported = faults_from_joint_state(msg)
+            self._reported = faults_from_joint_state(self._faults_msg, self._frames)
         except InvalidMessage as exc:
             self.counters["invalid_faults"] += 1
             self.get_logger().warn(f"ignoring actuator_faults: {exc}", throttle_duration_sec=2.0)
             return
         self.counters["fault_reports"] += 1
-        if self._allocator is not None:
-            self._apply_availability()
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -195,6 +202,7 @@ class AllocatorNode(ManagedNode):
         self._allocator = ThrustAllocator(self._model, weights)
         self._rates = actuators.rates
         self.config = config
+        self._frames = FrameConvention(config.frame_convention)
         self._cmd_pub = self.create_lifecycle_publisher(JointState, "actuator_commands",
                                                         COMMAND_PUBLISHER_QOS)
         self._achieved_pub = self.create_lifecycle_publisher(
@@ -204,6 +212,8 @@ class AllocatorNode(ManagedNode):
                                                   ODOMETRY_QOS)
         self._u, self._odom_time = 0.0, None
         self._capability = capability(actuators, 0.0)
+        if self._faults_msg is not None:
+            self._read_faults()
         self._apply_availability()
         self._set_diagnostics_period(config.diagnostics_period_s)
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
@@ -266,7 +276,8 @@ class AllocatorNode(ManagedNode):
 
     def _on_odometry(self, msg: Odometry) -> None:
         try:
-            _, nu, _ = state_from_odometry(msg, self.config.world_frame, self.config.body_frame)
+            _, nu, _ = state_from_odometry(msg, self.config.world_frame, self.config.body_frame,
+                                           self._frames)
         except InvalidMessage as exc:
             self.counters["invalid_odometry"] += 1
             self.get_logger().warn(f"ignoring odometry: {exc}", throttle_duration_sec=2.0)
@@ -332,7 +343,7 @@ class AllocatorNode(ManagedNode):
             self._timed_out = False
             self.get_logger().info("wrench requests resumed")
         try:
-            tau = tau_from_wrench(msg)
+            tau = tau_from_wrench(msg, self._frames)
         except InvalidMessage:
             tau = _NAN3  # the allocator refuses it (never reaches an actuator)
         start = time.perf_counter()
@@ -383,9 +394,11 @@ class AllocatorNode(ManagedNode):
         if achieved is None:
             achieved = self._model.wrench(command, self._u if u is None else u)
         stamp = max(now, 0.0)
-        self._cmd_pub.publish(joint_state_from_actuators(command, stamp))
+        self._cmd_pub.publish(joint_state_from_actuators(command, stamp,
+                                                         convention=self._frames))
         self._achieved_pub.publish(wrench_stamped_from_tau(achieved, stamp,
-                                                           self.config.body_frame))
+                                                           self.config.body_frame,
+                                                           self._frames))
         self._command = np.array(command, dtype=float)
         self._last_command_time = now
         self.counters["commands"] += 1

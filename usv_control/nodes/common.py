@@ -33,6 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError, ParamSpec
+from usv_sim.parameters import VesselModelError
 
 __all__ = ["EXECUTOR_ENV", "ParameterSet", "analysis_publisher", "executor_choice", "listened",
            "make_executor", "publish_status", "run_node"]
@@ -295,7 +296,7 @@ def _spin(factory: Callable[[], Node], stop: _StopRequest) -> int:
             executor.spin_once(timeout_sec=0.1)  # the signal is seen within 0.1 s
         if getattr(node, "exit_code", None) is not None:
             code = node.exit_code
-    except ParamError as exc:
+    except (ParamError, VesselModelError) as exc:  # a bad value or vessel file: one line
         print(f"error: {exc}", file=sys.stderr)
         code = 2
     except ManagedNode.TransitionFailed as exc:

@@ -6,7 +6,10 @@ FLU), the same command stamped with the state time it was computed for on
 ``controller/command`` (``geometry_msgs/WrenchStamped``, for analysis), the diagnostics
 vectors ``controller/tracking_error``, ``controller/sliding_surface`` and
 ``controller/uncertainty_estimate`` (``geometry_msgs/Vector3Stamped``, world ENU with z the
-heading component counter-clockwise) and a status on ``/diagnostics``.
+heading component counter-clockwise) and a status on ``/diagnostics``. The three topic names
+are parameters (``odom_topic``, ``path_topic``, ``command_topic``) and so are the frames
+(``frame_convention``: REP-103 ENU/FLU by default, or NED/FRD; ``world_frame``, ``body_frame``),
+so a parameter file alone fits the node into a lab stack (``config/cybership_suite.yaml``).
 
 All maths is the core controller object; this node converts messages, holds parameters and
 guards the inputs: invalid or stale odometry and invalid or ended paths are counted and
@@ -69,6 +72,7 @@ from usv_control.params import ParamError, build, specs_of
 from usv_msgs_py.cdr import reference_from_path_cdr
 from usv_msgs_py.cdr_control import state_from_odometry_cdr, wrench_cdr
 from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.qos import (
     ANALYSIS_QOS,
     COMMAND_PUBLISHER_QOS,
@@ -237,9 +241,11 @@ class ControllerNode(ManagedNode):
         period = 1.0 / config.rate_hz
         self._law, self._guard = self._make_law(values, period)  # raises ParamError if bad
         self.config, self.period = config, period
-        self._world_frame = config.world_frame  # for the intake thread, beyond a cleanup
+        # for the intake thread, beyond a cleanup
+        self._world_frame, self._frames = config.world_frame, FrameConvention(
+            config.frame_convention)
         self._forget_inputs()
-        self._cmd_pub = self.create_lifecycle_publisher(Wrench, "cmd_wrench",
+        self._cmd_pub = self.create_lifecycle_publisher(Wrench, config.command_topic,
                                                         COMMAND_PUBLISHER_QOS)
         self._stamped_pub = analysis_publisher(self, WrenchStamped, "controller/command",
                                                ANALYSIS_QOS, managed=True)
@@ -255,9 +261,9 @@ class ControllerNode(ManagedNode):
         # paths: raw CDR too, taken in on their own thread (see the module docstring)
         self._intake = _LatestWork(self._take_path, "usv_controller_path_intake")
         self._own_subs = [
-            self.create_subscription(Odometry, "odom", self._on_odometry_cdr, ODOMETRY_QOS,
-                                     raw=True),
-            self.create_subscription(Path, "reference_path", self._intake.submit, PATH_QOS,
+            self.create_subscription(Odometry, config.odom_topic, self._on_odometry_cdr,
+                                     ODOMETRY_QOS, raw=True),
+            self.create_subscription(Path, config.path_topic, self._intake.submit, PATH_QOS,
                                      raw=True)]
         self._achieved_sub = None
         self._sync_achieved = (config.achieved_wrench_feedback
@@ -334,7 +340,7 @@ class ControllerNode(ManagedNode):
         odometry_trigger = self._active and self.config.trigger is Trigger.ODOMETRY
         try:
             eta, nu, stamp = state_from_odometry_cdr(data, self.config.world_frame,
-                                                     self.config.body_frame)
+                                                     self.config.body_frame, self._frames)
         except InvalidMessage as exc:  # malformed bytes included: the node goes on
             self.counters["invalid_odometry"] += 1
             self.get_logger().warn(f"ignoring odometry: {exc}", throttle_duration_sec=2.0)
@@ -370,7 +376,7 @@ class ControllerNode(ManagedNode):
         if not self._active or self._law is None:
             return
         try:
-            tau = tau_from_wrench(msg.wrench)
+            tau = tau_from_wrench(msg.wrench, self._frames)
         except InvalidMessage as exc:
             self.counters["invalid_achieved"] += 1
             self.get_logger().warn(f"ignoring achieved wrench: {exc}", throttle_duration_sec=2.0)
@@ -405,7 +411,7 @@ class ControllerNode(ManagedNode):
         """Intake thread: decode a raw ``nav_msgs/Path``, build and swap in its reference."""
         start = time.perf_counter()
         try:
-            stamps, poses = reference_from_path_cdr(data, self._world_frame)
+            stamps, poses = reference_from_path_cdr(data, self._world_frame, self._frames)
             reference = SampledReference(stamps, poses)
         except (InvalidMessage, ValueError) as exc:
             self.counters["invalid_path"] += 1
@@ -479,7 +485,7 @@ class ControllerNode(ManagedNode):
         """Send ``tau`` on cmd_wrench; in lockstep with feedback its answer is then owed."""
         if self._sync_achieved:
             self._owed += 1
-        self._cmd_pub.publish(wrench_cdr(tau))  # the bytes: no message object to convert
+        self._cmd_pub.publish(wrench_cdr(tau, self._frames))  # bytes: no message object
 
     def _control(self, stamp_hint: float | None = None) -> None:
         t = stamp_hint if stamp_hint is not None else self._now()
@@ -534,7 +540,8 @@ class ControllerNode(ManagedNode):
         self._stepped()
         self._answered_stamp = stamp_hint
         if listened(self._stamped_pub):
-            self._stamped_pub.publish(wrench_stamped_from_tau(tau, t, self.config.body_frame))
+            self._stamped_pub.publish(wrench_stamped_from_tau(tau, t, self.config.body_frame,
+                                                              self._frames))
         if (self.counters["steps"] - 1) % self.config.diagnostics_decimation:
             return
         st = self._law.state
@@ -542,12 +549,14 @@ class ControllerNode(ManagedNode):
             return
         frame = self.config.world_frame
         if listened(self._err_pub):
-            self._err_pub.publish(vector3_stamped_from_array(st.error, t, "world", frame))
+            self._err_pub.publish(vector3_stamped_from_array(st.error, t, "world", frame,
+                                                             self._frames))
         if listened(self._surf_pub):
             self._surf_pub.publish(vector3_stamped_from_array(
-                np.nan_to_num(st.surface), t, "world", frame))
+                np.nan_to_num(st.surface), t, "world", frame, self._frames))
         if listened(self._est_pub) and np.isfinite(st.f_hat).all():
-            self._est_pub.publish(vector3_stamped_from_array(st.f_hat, t, "world", frame))
+            self._est_pub.publish(vector3_stamped_from_array(st.f_hat, t, "world", frame,
+                                                             self._frames))
 
     # ------------------------------------------------------------------- diagnostics
 

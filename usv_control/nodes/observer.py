@@ -58,6 +58,7 @@ from usv_control.estimation import (
 from usv_control.nodes.common import ParameterSet, analysis_publisher, run_node
 from usv_control.params import build
 from usv_msgs_py.conventions import InvalidMessage
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.odometry import covariances_from_odometry, odometry_from_state, state_from_odometry
 from usv_msgs_py.pose_covariance import pose_from_pose_with_covariance
 from usv_msgs_py.qos import (
@@ -93,12 +94,12 @@ class ObserverNode(Node):
                                          if not k.startswith(EKF_PREFIX)
                                          and k != "nominal_model"}, where=where)
         self.config: ObserverNodeConfig = cfg
+        self._frames = FrameConvention(cfg.frame_convention)
         self._ekf_params = ekf
         self._model = parameter_set(values["nominal_model"])
         self.observer = EkfObserver(ekf, self._model)
         self._plausible = PlausibilityCheck(cfg.max_speed_m_s, cfg.max_yaw_rate_rad_s,
                                             cfg.max_position_jump_m)
-        self._epoch = self._restarts(self.observer)
         #: Counters of filters replaced after a non-finite estimate (kept in the totals).
         self._carried: dict[str, int] = {}
         self.counters = {"invalid_measurements": 0, "invalid_wrenches": 0, "wrenches": 0,
@@ -144,7 +145,8 @@ class ObserverNode(Node):
     def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
         now = self._now()
         try:
-            eta, cov, stamp = pose_from_pose_with_covariance(msg, self.config.world_frame)
+            eta, cov, stamp = pose_from_pose_with_covariance(msg, self.config.world_frame,
+                                                             self._frames)
         except InvalidMessage as exc:
             self._invalid(exc)
             return
@@ -156,8 +158,9 @@ class ObserverNode(Node):
         now = self._now()
         cfg = self.config
         try:
-            eta, nu, stamp = state_from_odometry(msg, cfg.world_frame, cfg.body_frame)
-            pose_cov, twist_cov = covariances_from_odometry(msg)
+            eta, nu, stamp = state_from_odometry(msg, cfg.world_frame, cfg.body_frame,
+                                                 self._frames)
+            pose_cov, twist_cov = covariances_from_odometry(msg, self._frames)
         except InvalidMessage as exc:
             self._invalid(exc)
             return
@@ -185,7 +188,7 @@ class ObserverNode(Node):
     def _on_wrench(self, msg: Wrench) -> None:
         now = self._now()
         try:
-            tau = tau_from_wrench(msg)
+            tau = tau_from_wrench(msg, self._frames)
         except InvalidMessage as exc:
             self._invalid_wrench(exc)
             return
@@ -194,7 +197,7 @@ class ObserverNode(Node):
     def _on_wrench_stamped(self, msg: WrenchStamped) -> None:
         now = self._now()
         try:
-            tau, stamp = tau_from_wrench_stamped(msg, self.config.body_frame)
+            tau, stamp = tau_from_wrench_stamped(msg, self.config.body_frame, self._frames)
         except InvalidMessage as exc:
             self._invalid_wrench(exc)
             return
@@ -239,10 +242,9 @@ class ObserverNode(Node):
         if t <= self._last_published:
             return  # one estimate per stamp
         est = obs.estimate(t)
-        epoch = self._restarts(obs)
-        if epoch != self._epoch:  # the filter restarted: its first output may be anywhere
-            self._epoch = epoch
-            self._plausible.reset()
+        # judged against the last published output, also across restarts of the filter: a
+        # restart (after an outage, or from a measurement the gate could not judge) may start
+        # anywhere, and the allowed reach grows with the time since that output
         reason = self._plausible.check(t, est.eta, est.nu)
         if reason is None and not np.isfinite(est.covariance).all():
             reason = "non_finite"
@@ -257,7 +259,8 @@ class ObserverNode(Node):
         cfg = self.config
         self._odom_pub.publish(odometry_from_state(est.eta, est.nu, t, cfg.world_frame,
                                                    cfg.body_frame, est.pose_covariance,
-                                                   est.twist_covariance))
+                                                   est.twist_covariance,
+                                                   convention=self._frames))
         self._last_published = t
         self._last_estimate = est
         self.counters["published"] += 1
@@ -268,13 +271,6 @@ class ObserverNode(Node):
             self._carried[key] = self._carried.get(key, 0) + value
         self.observer = EkfObserver(self._ekf_params, self._model)
         self._seen_rejected = dict(self.observer.rejected)
-        self._plausible.reset()
-        self._epoch = self._restarts(self.observer)
-
-    @staticmethod
-    def _restarts(obs: EkfObserver) -> int:
-        """How often ``obs`` restarted from a measurement (after an outage or lost)."""
-        return obs.reinitialisations + obs.lost_restarts
 
     @staticmethod
     def _filter_counters(obs: EkfObserver) -> dict[str, int]:

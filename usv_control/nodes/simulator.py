@@ -91,6 +91,7 @@ from usv_control.nodes.common import ParameterSet, analysis_publisher, listened,
 from usv_control.params import ParamError
 from usv_msgs_py.cdr_control import clock_cdr, odometry_cdr
 from usv_msgs_py.conventions import InvalidMessage, seconds_to_nanoseconds
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.joint_state import (
     actuators_from_joint_state,
     joint_state_from_actuators,
@@ -134,6 +135,7 @@ class SimulatorNode(Node):
                                   (SimulatorConfig, SimulatorNodeConfig),
                                   tuple(simulator_param_specs()[:1]), "usv_simulator.")
         self.config: SimulatorNodeConfig = node
+        self._frames = FrameConvention(node.frame_convention)
         self.sim = VesselSimulation(parameter_set(plant.parameter_set), plant.step_s,
                                     plant.disturbance_scale, plant.initial_pose_ned,
                                     plant.initial_velocity)
@@ -165,7 +167,8 @@ class SimulatorNode(Node):
         self.owns_clock = node.publish_clock or self.lockstep
         self._wall = Clock(clock_type=ClockType.STEADY_TIME)
         self._odom_pub = (None if pose_only else
-                          self.create_publisher(Odometry, "odom", ODOMETRY_PUBLISHER_QOS))
+                          self.create_publisher(Odometry, node.odom_topic,
+                                                ODOMETRY_PUBLISHER_QOS))
         self._pose_pub = (self.create_publisher(PoseWithCovarianceStamped, "pose",
                                                 ODOMETRY_PUBLISHER_QOS) if pose_only else None)
         self._truth_pub = (analysis_publisher(self, Odometry, "ground_truth/odom", ANALYSIS_QOS)
@@ -185,7 +188,7 @@ class SimulatorNode(Node):
             self._command_sub = self.create_subscription(
                 JointState, "actuator_commands", self._on_actuator_command, COMMAND_QOS)
         else:
-            self._command_sub = self.create_subscription(Wrench, "cmd_wrench",
+            self._command_sub = self.create_subscription(Wrench, node.command_topic,
                                                          self._on_command, COMMAND_QOS)
         self.max_recorder_lag = int(self.declare_parameter(
             "max_recorder_lag", 0, ParameterDescriptor(
@@ -232,7 +235,7 @@ class SimulatorNode(Node):
         else:
             self.create_timer(self.period, self._realtime_tick, clock=self._wall)
         self.get_logger().info(
-            f"{node.mode.value} simulation of CyberShip II ({plant.parameter_set}), "
+            f"{node.mode.value} simulation of the vessel model {plant.parameter_set}, "
             f"odometry at {node.odom_rate_hz:g} Hz, step {plant.step_s:g} s, watchdog "
             f"{node.watchdog_s:g} s{', publishing /clock' if self.owns_clock else ''}"
             + ("" if sensor_params is None else
@@ -262,26 +265,30 @@ class SimulatorNode(Node):
         sim, cfg = self.sim, self.config
         state = None  # the exact state's Odometry bytes, built once for odom and ground truth
         if self.sensor is None:
-            state = odometry_cdr(sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame)
+            state = odometry_cdr(sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame,
+                                 convention=self._frames)
             self._odom_pub.publish(state)  # bytes: no message object to convert
         else:
             self._publish_measurements()
         if self._states_pub is not None:
-            self._states_pub.publish(joint_state_from_actuators(sim.actuators, t))
+            self._states_pub.publish(joint_state_from_actuators(sim.actuators, t,
+                                                                convention=self._frames))
         if self._clock_pub is not None and listened(self._clock_pub):
             self._clock_pub.publish(clock_cdr(seconds_to_nanoseconds(t)))
         if round(sim.t / self.period) % cfg.ground_truth_decimation == 0:
             if listened(self._fu_pub):
-                self._fu_pub.publish(vector3_stamped_from_array(sim.lumped_uncertainty(), t,
-                                                                "world", cfg.world_frame))
+                self._fu_pub.publish(vector3_stamped_from_array(
+                    sim.lumped_uncertainty(), t, "world", cfg.world_frame, self._frames))
             if listened(self._delta_pub):
-                self._delta_pub.publish(wrench_stamped_from_tau(sim.current_disturbance(), t,
-                                                                cfg.body_frame))
+                self._delta_pub.publish(wrench_stamped_from_tau(
+                    sim.current_disturbance(), t, cfg.body_frame, self._frames))
             if listened(self._applied_pub):
-                self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame))
+                self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame,
+                                                                  self._frames))
             if self._truth_pub is not None and listened(self._truth_pub):
                 self._truth_pub.publish(state if state is not None else odometry_cdr(
-                    sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame))
+                    sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame,
+                    convention=self._frames))
         self._published_wall = self._wall_now()
         self._awaiting = True
         if cfg.progress_period_s > 0.0 and sim.t >= self._next_progress - 1e-9:
@@ -299,11 +306,12 @@ class SimulatorNode(Node):
             stamp = m.stamp + start
             if self._pose_pub is not None:
                 self._pose_pub.publish(pose_with_covariance_from_pose(
-                    m.pose, m.pose_covariance, stamp, cfg.world_frame))
+                    m.pose, m.pose_covariance, stamp, cfg.world_frame,
+                    convention=self._frames))
             else:
                 self._odom_pub.publish(odometry_from_state(
                     m.pose, m.twist, stamp, cfg.world_frame, cfg.body_frame,
-                    m.pose_covariance, m.twist_covariance))
+                    m.pose_covariance, m.twist_covariance, convention=self._frames))
         self._measurements = []
 
     def _advance(self, duration_s: float) -> None:
@@ -393,8 +401,8 @@ class SimulatorNode(Node):
         self.get_logger().warn(f"t = {self.sim.t:.3f} s: the {f.actuator} failed ({f.kind.value})"
                                + ("; reported on actuator_faults" if self._faults_pub else ""))
         if self._faults_pub is not None:
-            self._faults_pub.publish(joint_state_from_faults({f.index: value},
-                                                             self.stamp()))
+            self._faults_pub.publish(joint_state_from_faults({f.index: value}, self.stamp(),
+                                                             self._frames))
 
     def _finish(self, code: int = 0) -> None:
         self.done = True
@@ -419,7 +427,7 @@ class SimulatorNode(Node):
         if self.done:
             return
         try:
-            tau = tau_from_wrench(msg)
+            tau = tau_from_wrench(msg, self._frames)
         except InvalidMessage as exc:
             self.rejected += 1
             self.get_logger().warn(f"ignoring command: {exc}", throttle_duration_sec=1.0)
@@ -430,7 +438,7 @@ class SimulatorNode(Node):
         if self.done:
             return
         try:
-            command, _ = actuators_from_joint_state(msg)
+            command, _ = actuators_from_joint_state(msg, self._frames)
         except InvalidMessage as exc:
             self.rejected += 1
             self.get_logger().warn(f"ignoring actuator command: {exc}",

@@ -23,6 +23,7 @@ from usv_control.config.nodes import (
 )
 from usv_control.control.trajectories import sample_poses
 from usv_control.nodes.common import ParameterSet, run_node
+from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.path import path_from_reference
 from usv_msgs_py.qos import PATH_QOS
 
@@ -40,7 +41,7 @@ class TrajectoryNode(Node):
         self.shape: TrajectoryConfig = shape
         self.config: TrajectoryNodeConfig = node
         self.reference = make_reference(shape)
-        self._pub = self.create_publisher(Path, "reference_path", PATH_QOS)
+        self._pub = self.create_publisher(Path, node.path_topic, PATH_QOS)
         now = self.get_clock().now().nanoseconds * 1e-9
         self.start = now if node.start_at_now else node.start_time_s
         self._publish(0.0)
@@ -57,7 +58,8 @@ class TrajectoryNode(Node):
         t1 = t0 + self.config.horizon_s if span is None else min(t0 + self.config.horizon_s,
                                                                  span)
         stamps, poses = sample_poses(self.reference, t0, t1, self.shape.path_period_s)
-        msg = path_from_reference(stamps + self.start, poses, self.config.world_frame)
+        msg = path_from_reference(stamps + self.start, poses, self.config.world_frame,
+                                  convention=FrameConvention(self.config.frame_convention))
         self._pub.publish(msg)
         self.get_logger().info(
             f"{self.shape.shape} reference: {len(stamps)} poses for t in "

@@ -29,7 +29,7 @@ from usv_control.control.controllers.ftfosmc import (
 from usv_control.control.controllers.terminal_smc import Afntsmc, AfntsmcGains, Nftsmc, NftsmcGains
 from usv_control.control.rbf import RbfConfig
 from usv_control.params import ParamError, ParamSpec, build, specs_of
-from usv_sim.parameters import PARAMETER_SETS, parameter_set
+from usv_sim.parameters import PARAMETER_SETS, VESSEL_FILE_SUFFIXES, parameter_set
 
 __all__ = [
     "CONTROLLER_NAMES", "AdaptSignal", "Afntsmc", "AfntsmcGains", "CommonOptions",
@@ -81,7 +81,8 @@ def controller_param_specs() -> list[ParamSpec]:
     specs = [
         ParamSpec("controller", "rbf_ftfosmc", "control law", choices=CONTROLLER_NAMES),
         ParamSpec("nominal_model", "B_completed", "vessel parameter set the controller uses",
-                  choices=tuple(PARAMETER_SETS)),
+                  choices=tuple(PARAMETER_SETS),
+                      file_suffixes=VESSEL_FILE_SUFFIXES),
     ]
     for prefix, cls in _SECTIONS.items():
         specs.extend(specs_of(cls, prefix))
