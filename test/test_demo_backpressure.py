@@ -2,7 +2,8 @@
 
 ``usv demo`` has the simulator wait when it would be more than ``max_recorder_lag`` steps
 ahead of what the recorder has written (the recorder's ``~/progress``). Here the recorder is
-stopped (SIGSTOP) once the run has started, until the simulator says it waits: without the
+stopped (SIGSTOP) once the run has started (a probe sees /clock after t = 0), until the
+simulator says it waits: without the
 backpressure the loop would run on and overflow the recorder's 1000-deep subscriptions
 (2001 steps). Real processes on ROS domain 66, localhost discovery; every wait polls a condition.
 """
@@ -15,24 +16,28 @@ import re
 import signal
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
-from rostest import SCENARIO, node_pids
+from rosgraph_msgs.msg import Clock
+from rostest import SCENARIO, children, node_pids, probe
 
 from usv_control.apps.demo import DemoSettings, lockstep_run
 from usv_control.apps.experiment import plan_runs, reference_for, simulate
 from usv_control.bags.runlog import runlog_from_bag
-from usv_control.bags.scan import scan_mcap
 from usv_control.config.scenario import ReferencePipeline, load_scenario
+from usv_msgs_py.qos import CLOCK_QOS
 
 DOMAIN = 66
 DURATION = 2.0
 
 
 def _node_pid(node: str) -> int | None:
-    """PID of the ``usv_control.nodes.<node>`` process on :data:`DOMAIN`, if it runs."""
-    pids = node_pids(DOMAIN, node)
+    """PID of this test's own ``usv_control.nodes.<node>`` on :data:`DOMAIN`, if it runs.
+
+    Only a child of this process counts: a node left by another run on the domain is not it.
+    """
+    mine = set(children(os.getpid(), f"usv_control.nodes.{node}".encode()))
+    pids = [pid for pid in node_pids(DOMAIN, node) if pid in mine]
     return pids[0] if pids else None
 
 
@@ -42,13 +47,6 @@ def _wait(cond, timeout: float, what: str, worker: threading.Thread) -> None:
         assert worker.is_alive(), f"the run ended while waiting for {what}"
         assert time.monotonic() < deadline, f"timed out after {timeout} s waiting for {what}"
         time.sleep(0.05)
-
-
-def _odom_written(bag: Path) -> int:
-    try:
-        return sum(1 for m in scan_mcap(bag) if m.topic == "/odom")
-    except (OSError, ValueError):
-        return 0
 
 
 def test_a_stalled_recorder_holds_the_loop_and_the_bag_keeps_every_step(tmp_path) -> None:
@@ -70,10 +68,22 @@ def test_a_stalled_recorder_holds_the_loop_and_the_bag_keeps_every_step(tmp_path
     worker.start()
     pid = None
     try:
-        _wait(lambda: _node_pid("recorder") is not None, 60, "the recorder", worker)
-        pid = _node_pid("recorder")
-        _wait(lambda: _odom_written(bag) > 0, 120, "the first states in the bag", worker)
-        os.kill(pid, signal.SIGSTOP)
+        # the recorder is stopped once the loop has taken a step: a /clock after t = 0 means
+        # the first command came, so both start gates (the simulator's on odom and the ground
+        # truth, the controller's on cmd_wrench and controller/*) saw the recorder subscribe.
+        # /clock is gated by nothing and not recorded, so the probe changes neither the gates
+        # nor the bag. From then on the recorder reports no progress and the simulator must
+        # hold after max_recorder_lag steps, however fast the machine
+        with probe({"ROS_DOMAIN_ID": str(DOMAIN)}) as p:
+            clocks = p.record(Clock, "/clock", CLOCK_QOS)
+            deadline = time.monotonic() + 120
+            while not any(c.clock.sec or c.clock.nanosec for c in clocks):
+                assert worker.is_alive(), "the run ended while waiting for its first step"
+                assert time.monotonic() < deadline, "timed out waiting for the first step"
+                p.executor.spin_once(timeout_sec=0.01)
+            pid = _node_pid("recorder")
+            assert pid is not None
+            os.kill(pid, signal.SIGSTOP)
         sim_log = logs / "usv_simulator.log"
         _wait(lambda: "waiting for the recorder" in sim_log.read_text(), 120,
               "the simulator to wait for the stopped recorder", worker)

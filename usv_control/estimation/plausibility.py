@@ -6,8 +6,9 @@ far off the vessel) from reaching a controller. An output is implausible when it
 when the vessel would move faster than ``max_speed_m_s`` or turn faster than
 ``max_yaw_rate_rad_s``, or when its position is further from the previous published one than
 that speed allows over the time between them plus ``max_position_jump_m``. The jump is judged
-against the previous output of the same filter run only (``reset`` after every restart, whose
-first output may be anywhere). Units SI; pose world NED, velocity body FRD.
+against the previous plausible output, also across restarts of the filter (a restart may start
+from a bad measurement; after a real outage the allowed reach has grown with the time since, so
+a vessel that moved meanwhile is accepted). Units SI; pose world NED, velocity body FRD.
 """
 
 from __future__ import annotations
