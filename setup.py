@@ -60,6 +60,7 @@ setup(
             "usv_recorder = usv_control.nodes.recorder:main",
             "usv_allocator = usv_control.nodes.allocator:main",
             "usv_observer = usv_control.nodes.observer:main",
+            "usv_excite = usv_control.nodes.excite:main",
         ],
     },
 )

@@ -19,7 +19,9 @@ import pytest
 from rostest import REPO, node_command, probe, processes, ros_env
 
 EXECUTABLES = ("usv_simulator", "usv_controller", "usv_trajectory", "usv_recorder",
-               "usv_observer", "usv_allocator")
+               "usv_observer", "usv_allocator", "usv_excite")
+#: Started on their own, not by the stack's launch file (the identification manoeuvre).
+NOT_LAUNCHED = {"usv_excite"}
 SOURCES = ("usv_control", "usv_sim", "usv_msgs_py", "config", "launch", "resource",
            "package.xml", "setup.py", "setup.cfg")
 
@@ -95,7 +97,7 @@ def test_launch_file_names_installed_executables() -> None:
     tree = ast.parse(text)
     executables = {kw.value.value for node in ast.walk(tree) if isinstance(node, ast.Call)
                    for kw in node.keywords if kw.arg == "executable"}
-    assert executables == set(EXECUTABLES)
+    assert executables == set(EXECUTABLES) - NOT_LAUNCHED
     assert executables <= set(_console_scripts())
     assert "generate_launch_description" in {n.name for n in tree.body
                                              if isinstance(n, ast.FunctionDef)}

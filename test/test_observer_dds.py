@@ -465,8 +465,6 @@ def test_without_the_gate_an_outlier_is_caught_by_the_plausibility_check(tmp_pat
 
 
 @pytest.mark.parametrize(("module", "args", "needle"), [
-    (SIMULATOR, ["-p", "mode:=lockstep", "-p", "sensor.enabled:=true"],
-     "sensor.enabled needs mode realtime"),
     (SIMULATOR, ["-p", "sensor.rate_hz:=0.5"], "sensor.rate_hz"),
     (SIMULATOR, ["-p", "sensor.enabled:=true", "-p", "sensor.mode:=gps"], "sensor.mode"),
     (OBSERVER, ["-p", "publish_rate_hz:=0.0"], "publish_rate_hz"),

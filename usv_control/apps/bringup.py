@@ -36,6 +36,7 @@ NODE_MODULES = {
     "usv_recorder": "usv_control.nodes.recorder",
     "usv_allocator": "usv_control.nodes.allocator",
     "usv_observer": "usv_control.nodes.observer",
+    "usv_excite": "usv_control.nodes.excite",
 }
 #: Managed (lifecycle) nodes: ``usv bringup`` takes them through their transitions, in this
 #: order (the actuators last). ``usv_allocator`` runs only for a scenario with a

@@ -227,6 +227,17 @@ def build_parser() -> argparse.ArgumentParser:
     tune_app.add_arguments(tune)
     tune.set_defaults(func=tune_app.run)
 
+    from usv_control.apps import identify as identify_app
+
+    excite = sub.add_parser("excite", help="record an identification manoeuvre: the "
+                            "scenario's simulator in lockstep with usv_excite, to a bag")
+    identify_app.add_excite_arguments(excite)
+    excite.set_defaults(func=identify_app.run_excite)
+    identify = sub.add_parser("identify", help="fit a vessel model to a bag of a manoeuvre; "
+                              "writes the vessel file, a report and a figure")
+    identify_app.add_identify_arguments(identify)
+    identify.set_defaults(func=identify_app.run_identify)
+
     bag = sub.add_parser("bag", help="inspect, replay, analyse and export recorded bags")
     bsub = bag.add_subparsers(dest="bag_command", required=True)
     info = bsub.add_parser("info", help="topics, types, counts, rates, duration, gaps")

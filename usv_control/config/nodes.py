@@ -19,6 +19,7 @@ import numpy as np
 
 from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.controllers import controller_param_specs
+from usv_control.control.excitation import ExcitationConfig
 from usv_control.control.trajectories import (
     Circle,
     FigureEight,
@@ -40,7 +41,8 @@ __all__ = [
     "InputMode", "actuators_from_values", "allocator_param_specs", "allocator_settings",
     "simulator_actuator_param_specs",
     "EKF_PREFIX", "FAULT_PREFIX", "SENSOR_PREFIX", "ControllerNodeConfig", "MeasurementInput",
-    "ObserverNodeConfig", "PublishOn", "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode",
+    "ExciteNodeConfig", "ObserverNodeConfig", "PublishOn", "excite_param_specs",
+    "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode",
     "SimulatorConfig", "SimulatorNodeConfig", "TrajectoryConfig", "TrajectoryNodeConfig",
     "Trigger", "WrenchInput", "controller_node_param_specs", "make_reference",
     "fault_from_values", "observer_param_specs", "sensor_from_values",
@@ -317,6 +319,34 @@ def trajectory_param_specs() -> list[ParamSpec]:
     """Declarations of every ``usv_trajectory`` parameter."""
     return [ParamSpec("shape", "circle", "reference shape", choices=SHAPES)] + \
         specs_of(TrajectoryConfig) + specs_of(TrajectoryNodeConfig)
+
+
+@dataclass(frozen=True)
+class ExciteNodeConfig:
+    """Settings of the identification manoeuvre's node (section ``usv_excite``)."""
+
+    trigger: Trigger = param(Trigger.ODOMETRY, "odometry (one command per state: lockstep, "
+                             "or a vessel's own rate) or timer (rate_hz)")
+    rate_hz: float = param(50.0, "command rate with the timer trigger [Hz]", 0.1, 1000.0)
+    input_timeout_s: float = param(0.5, "zero thrust after this long without odometry [s]",
+                                   0.0, 60.0, open_low=True)
+    max_distance_m: float = param(20.0, "zero thrust and stop when the vessel is this far "
+                                  "from where the manoeuvre started [m]", 0.0, 1e5,
+                                  open_low=True)
+    odom_topic: str = param("odom", "topic of the vessel's nav_msgs/Odometry (the "
+                            "manoeuvre's clock and the distance check)")
+    command_topic: str = param("cmd_wrench", "topic of the geometry_msgs/Wrench command")
+    world_frame: str = param("odom", "expected header.frame_id of odometry")
+    frame_convention: str = param("enu", CONVENTION_HELP, choices=CONVENTIONS)
+    body_frame: str = param("base_link", "expected child_frame_id of odometry")
+    autostart: bool = param(False, "configure and activate at start (simulation); false on a "
+                            "real vessel: the manoeuvre starts only when an operator "
+                            "activates the node")
+
+
+def excite_param_specs() -> list[ParamSpec]:
+    """Declarations of every ``usv_excite`` parameter (the manoeuvre and the node)."""
+    return specs_of(ExcitationConfig) + specs_of(ExciteNodeConfig)
 
 
 def controller_node_param_specs() -> list[ParamSpec]:

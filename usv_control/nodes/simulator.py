@@ -43,15 +43,18 @@ of simulated time one actuator stops (``zero``), sticks or drifts; with ``fault.
 simulator, as a driver would, publishes the failed unit and the value it holds on
 ``actuator_faults`` (``sensor_msgs/JointState``, latched) for ``usv_allocator``.
 
-Sensor model (``sensor.enabled``, realtime mode only; docs/sensing.md): the
+Sensor model (``sensor.enabled``; docs/sensing.md): the
 :class:`usv_sim.sensors.Sensor` is fed the true state at every integration step, and each
 measurement is published at the first timer tick at or after the time it becomes available,
 stamped with its sample time, its covariance fields the configured noise: on ``odom``
 (``nav_msgs/Odometry``) in odometry mode, on ``pose`` (``geometry_msgs/PoseWithCovarianceStamped``)
 in pose mode, which then publishes no ``odom`` at all. The exact state goes to
-``ground_truth/odom`` (``nav_msgs/Odometry``) with each state instead. Lockstep is refused with
-the sensor on: its clock is the command loop over the exact state (the offline study covers
-sensors in simulated time).
+``ground_truth/odom`` (``nav_msgs/Odometry``) with each state instead. In lockstep that exact
+state is the loop's clock: it goes out at every step and each step waits for the command
+answering it, while the measurements go out as they become available, so a node that steps
+on ``ground_truth/odom`` (the identification manoeuvre, ``usv_excite``) runs deterministically
+over DDS and the bag holds the noisy measurements a real vessel's driver would give; a
+controller that closes its loop on the measurements runs in realtime mode.
 """
 
 from __future__ import annotations
@@ -156,9 +159,6 @@ class SimulatorNode(Node):
             raise ParamError(f"usv_simulator: 1/odom_rate_hz = {self.period} s must be a "
                              f"multiple of step_s = {plant.step_s} s")
         self.lockstep = node.mode is SimMode.LOCKSTEP
-        if sensor_params is not None and self.lockstep:
-            raise ParamError("usv_simulator: sensor.enabled needs mode realtime (lockstep steps "
-                             "on the exact state; study sensors offline)")
         self.sensor = Sensor(sensor_params) if sensor_params is not None else None
         pose_only = sensor_params is not None and sensor_params.mode is SensorMode.POSE
         # measurements available and not yet published (the initial state's sample, if due)
@@ -173,6 +173,9 @@ class SimulatorNode(Node):
                                                 ODOMETRY_PUBLISHER_QOS) if pose_only else None)
         self._truth_pub = (analysis_publisher(self, Odometry, "ground_truth/odom", ANALYSIS_QOS)
                            if self.sensor is not None else None)
+        # the state each lockstep step answers: odom, or with the sensor on the exact state on
+        # ground_truth/odom (every step; the measurements go out as they become available)
+        self._loop_pub = self._truth_pub if self.sensor is not None else self._odom_pub
         self._fu_pub = analysis_publisher(self, Vector3Stamped, "ground_truth/lumped_uncertainty",
                                              ANALYSIS_QOS)
         self._delta_pub = analysis_publisher(self, WrenchStamped, "ground_truth/disturbance",
@@ -270,6 +273,10 @@ class SimulatorNode(Node):
             self._odom_pub.publish(state)  # bytes: no message object to convert
         else:
             self._publish_measurements()
+            if self.lockstep:  # the loop's state, every step
+                state = odometry_cdr(sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame,
+                                     convention=self._frames)
+                self._truth_pub.publish(state)
         if self._states_pub is not None:
             self._states_pub.publish(joint_state_from_actuators(sim.actuators, t,
                                                                 convention=self._frames))
@@ -285,7 +292,7 @@ class SimulatorNode(Node):
             if listened(self._applied_pub):
                 self._applied_pub.publish(wrench_stamped_from_tau(sim.tau, t, cfg.body_frame,
                                                                   self._frames))
-            if self._truth_pub is not None and listened(self._truth_pub):
+            if self._truth_pub is not None and not self.lockstep and listened(self._truth_pub):
                 self._truth_pub.publish(state if state is not None else odometry_cdr(
                     sim.eta, sim.nu, t, cfg.world_frame, cfg.body_frame,
                     convention=self._frames))
@@ -334,7 +341,7 @@ class SimulatorNode(Node):
         cfg = self.config
         if self._progress_sub is not None and self._progress_sub.get_publisher_count() < 1:
             return False  # backpressure: the recorder's progress must be heard from t = 0
-        if self._odom_pub.get_subscription_count() < cfg.min_odom_subscribers:
+        if self._loop_pub.get_subscription_count() < cfg.min_odom_subscribers:
             return False
         if self.actuated and cfg.min_odom_subscribers > 0:
             if self._command_sub.get_publisher_count() < 1:
