@@ -156,7 +156,7 @@ def _wait_for(cond, timeout: float, what: str) -> None:
 
 
 #: A line each node logs once it is up and spinning (the controller: once it has the path).
-_UP_LINES = {"usv_simulator": "simulation of CyberShip II", "usv_trajectory": " reference: ",
+_UP_LINES = {"usv_simulator": "simulation of the vessel model", "usv_trajectory": " reference: ",
              "usv_controller": "reference path:"}
 
 

@@ -603,9 +603,9 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
     time, not about how many messages arrived in a wall-clock window. The offline twin of
     this configuration (same start, gains, limits and disturbance, no transport) settles in
     the 1 cm band at 3.96 s and stays under 3.3 mm after it; realtime adds what the wall
-    clock does (the reference runs on from the trajectory node's start before the first
-    command, commands arrive a scheduling delay late), so the bound leaves it 3 s more and
-    asks only that it converged and stayed converged (1 cm over the last second).
+    clock does (commands arrive a scheduling delay late; the reference starts with the
+    simulated time, so start-up takes nothing), so the bound leaves it 3 s more and asks only
+    that it converged and stayed converged (1 cm after 7 s).
     """
     from geometry_msgs.msg import Vector3Stamped, WrenchStamped
 
@@ -618,9 +618,15 @@ def test_realtime_configuration_tracks(tmp_path: Path) -> None:
         for topic in ("sliding_surface", "uncertainty_estimate"):
             p.record(Vector3Stamped, f"controller/{topic}", ANALYSIS_QOS)
         commands = p.record(WrenchStamped, "controller/command", ANALYSIS_QOS)
-        # the controller's first command waits for these subscriptions: no sample is missed
-        gate = ("-p", "min_diagnostics_subscribers:=1")
-        nodes = [start(n, node_command(m, *(gate if m == CONTROLLER else ()), params_file=cfg))
+        # the controller's first command waits for these subscriptions: no sample is missed;
+        # the simulator owns time (/clock, stamps from 0 once the controller is matched) and
+        # the reference starts at its t = 0, so how long the processes took to start does not
+        # shift the reference against the vessel
+        extra = {CONTROLLER: ("-p", "min_diagnostics_subscribers:=1"),
+                 SIMULATOR: ("-p", "publish_clock:=true", "-p", "min_command_publishers:=1"),
+                 TRAJECTORY: ("-p", "use_sim_time:=true", "-p", "start_at_now:=false",
+                              "-p", "start_time_s:=0.0", "-p", "republish_period_s:=0.0")}
+        nodes = [start(n, node_command(m, *extra[m], params_file=cfg))
                  for n, m in (("trajectory", TRAJECTORY), ("controller", CONTROLLER),
                               ("simulator", SIMULATOR))]
         p.spin_until(lambda: len(errors) > 1 and _stamp(errors[-1]) - _stamp(errors[0]) >= 8.0,
