@@ -80,6 +80,11 @@ def run_excite(args: argparse.Namespace) -> int:
         group.start(NodeSpec("usv_excite", scenario, {
             "autostart": "true", "trigger": "odometry", "odom_topic": loop_topic,
             "duration_s": repr(duration)}))
+        # the simulator's gate sees the recorder on the loop's state only: start it once the
+        # recorder records the commands too, so the bag holds every one from the first
+        wanted = ("recording /cmd_wrench ", "recording /excite/command ")
+        wait_for(lambda: all(w in group.log_text("usv_recorder") for w in wanted), 60.0,
+                 "the recorder to record the manoeuvre's commands", group)
         group.start(NodeSpec("usv_simulator", scenario, {
             "mode": "lockstep", "stop_after_s": repr(duration),
             "min_odom_subscribers": "2", "min_ground_truth_subscribers": "0",
