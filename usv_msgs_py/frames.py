@@ -328,51 +328,36 @@ def world_pose_in(pose: Any, convention: FrameConvention = FrameConvention.ENU_F
 def body_out(v3: Any, convention: FrameConvention = FrameConvention.ENU_FLU) -> np.ndarray:
     """An FRD body vector (velocity ``[u, v, r]`` or wrench ``[X, Y, N]``) in the wire's body frame.
 
-    ENU: :func:`frd_to_flu`; NED: a copy (FRD on the wire).
-
-    Raises:
-        ValueError: if the last dimension is not 3.
+    ENU: :func:`frd_to_flu`; NED: a copy (FRD on the wire). Raises ValueError unless ``(..., 3)``.
     """
-    if convention is FrameConvention.ENU_FLU:
-        return frd_to_flu(v3)
-    return _as_vec3(v3, "v3")
+    return _on_wire(v3, convention, frd_to_flu)
 
 
 def body_in(v3: Any, convention: FrameConvention = FrameConvention.ENU_FLU) -> np.ndarray:
-    """The FRD body vector of a vector in the wire's body frame (inverse of :func:`body_out`).
-
-    Raises:
-        ValueError: if the last dimension is not 3.
-    """
-    if convention is FrameConvention.ENU_FLU:
-        return flu_to_frd(v3)
-    return _as_vec3(v3, "v3")
+    """The FRD body vector of one in the wire's body frame (inverse of :func:`body_out`)."""
+    return _on_wire(v3, convention, flu_to_frd)
 
 
 def world_rate_out(x_dot: Any, convention: FrameConvention = FrameConvention.ENU_FLU
                    ) -> np.ndarray:
     """A NED world rate or difference ``[north, east, cw]`` in the wire's world frame.
 
-    ENU: :func:`ned_rate_to_enu`; NED: a copy.
-
-    Raises:
-        ValueError: if the last dimension is not 3.
+    ENU: :func:`ned_rate_to_enu`; NED: a copy. Raises ValueError unless ``(..., 3)``.
     """
-    if convention is FrameConvention.ENU_FLU:
-        return ned_rate_to_enu(x_dot)
-    return _as_vec3(x_dot, "x_dot")
+    return _on_wire(x_dot, convention, ned_rate_to_enu)
 
 
 def world_rate_in(x_dot: Any, convention: FrameConvention = FrameConvention.ENU_FLU
                   ) -> np.ndarray:
-    """The NED world rate of a rate in the wire's world frame (inverse of :func:`world_rate_out`).
+    """The NED world rate of one in the wire's world frame (inverse of :func:`world_rate_out`)."""
+    return _on_wire(x_dot, convention, enu_rate_to_ned)
 
-    Raises:
-        ValueError: if the last dimension is not 3.
-    """
+
+def _on_wire(value: Any, convention: FrameConvention, enu_map: Any) -> np.ndarray:
+    """``enu_map(value)`` for ENU/FLU on the wire, a checked copy for NED/FRD (the core's)."""
     if convention is FrameConvention.ENU_FLU:
-        return enu_rate_to_ned(x_dot)
-    return _as_vec3(x_dot, "x_dot")
+        return enu_map(value)
+    return _as_vec3(value, "value")
 
 
 def _wrapped_heading(eta: np.ndarray) -> np.ndarray:

@@ -216,7 +216,7 @@ def params_from_theta(theta: Sequence[float], name: str,
         **{k: c[k] for k in COEFFICIENTS[4:]})
 
 
-def fit_model(record: Record, name: str = "identified", window_s: float = 1.0,
+def fit_model(record: Record, name: str = "identified", window_s: float = 3.0,
               stride_s: float = 0.2, rigid_body: tuple[float, float, float] | None = None
               ) -> ModelFit:
     """Fit the model to ``record`` (see the module text).
