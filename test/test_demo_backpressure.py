@@ -2,10 +2,9 @@
 
 ``usv demo`` has the simulator wait when it would be more than ``max_recorder_lag`` steps
 ahead of what the recorder has written (the recorder's ``~/progress``). Here the recorder is
-stopped (SIGSTOP) once the run has started (a probe sees /clock after t = 0), until the
-simulator says it waits: without the
-backpressure the loop would run on and overflow the recorder's 1000-deep subscriptions
-(2001 steps). Real processes on ROS domain 66, localhost discovery; every wait polls a condition.
+stopped (SIGSTOP) once the run has started (it reported 50 messages of every step topic), until
+the simulator says it waits: without the backpressure the loop would run on and overflow the
+recorder's 1000-deep subscriptions (2001 steps). Real processes on ROS domain 66, localhost discovery; every wait polls a condition.
 """
 
 from __future__ import annotations
@@ -18,14 +17,14 @@ import threading
 import time
 
 import numpy as np
-from rosgraph_msgs.msg import Clock
 from rostest import SCENARIO, children, node_pids, probe
+from std_msgs.msg import UInt64
 
 from usv_control.apps.demo import DemoSettings, lockstep_run
 from usv_control.apps.experiment import plan_runs, reference_for, simulate
 from usv_control.bags.runlog import runlog_from_bag
 from usv_control.config.scenario import ReferencePipeline, load_scenario
-from usv_msgs_py.qos import CLOCK_QOS
+from usv_control.nodes.recorder import PROGRESS_QOS
 
 DOMAIN = 66
 DURATION = 2.0
@@ -68,18 +67,17 @@ def test_a_stalled_recorder_holds_the_loop_and_the_bag_keeps_every_step(tmp_path
     worker.start()
     pid = None
     try:
-        # the recorder is stopped once the loop has taken a step: a /clock after t = 0 means
-        # the first command came, so both start gates (the simulator's on odom and the ground
-        # truth, the controller's on cmd_wrench and controller/*) saw the recorder subscribe.
-        # /clock is gated by nothing and not recorded, so the probe changes neither the gates
-        # nor the bag. From then on the recorder reports no progress and the simulator must
-        # hold after max_recorder_lag steps, however fast the machine
+        # the recorder is stopped once it has written 50 messages of every step topic (its own
+        # ~/progress, which gates nothing: the probe changes neither the start gates nor the
+        # bag), so it is subscribed and recording everything; the simulator is then at most
+        # max_recorder_lag (200) steps ahead, far from the run's 2001, and must hold 200 steps
+        # after the stop, however fast the machine
         with probe({"ROS_DOMAIN_ID": str(DOMAIN)}) as p:
-            clocks = p.record(Clock, "/clock", CLOCK_QOS)
+            reports = p.record(UInt64, "/usv_recorder/progress", PROGRESS_QOS)
             deadline = time.monotonic() + 120
-            while not any(c.clock.sec or c.clock.nanosec for c in clocks):
-                assert worker.is_alive(), "the run ended while waiting for its first step"
-                assert time.monotonic() < deadline, "timed out waiting for the first step"
+            while not any(m.data >= 50 for m in reports):
+                assert worker.is_alive(), "the run ended while waiting for the recorder"
+                assert time.monotonic() < deadline, "timed out waiting for the recorder"
                 p.executor.spin_once(timeout_sec=0.01)
             pid = _node_pid("recorder")
             assert pid is not None

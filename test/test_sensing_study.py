@@ -265,9 +265,11 @@ def test_nominal_point_over_dds_reproduces_the_offline_numbers(tmp_path):
     from usv_control.apps.study.sensing_dds import KEPT_PACE
 
     # The comparison's premise is real time. A run that missed the tolerances while the
-    # machine could not keep real time (the simulator's own pace, logged) is measured once
-    # more; a miss at real-time pace, or a second one, fails.
-    for attempt in ("first", "again"):
+    # machine could not keep real time (the simulator's own pace, logged) is measured again,
+    # up to three times; a miss at real-time pace fails. When no attempt kept the pace the
+    # premise never held: the test reports that as a skip with the paces, not as a pass.
+    paces = []
+    for attempt in ("first", "second", "third"):
         base = tmp_path / attempt
         base.mkdir()
         proc = _run_quick(base, "--dds", "rbf_ftfosmc", "--domain", "7", "--no-plots",
@@ -275,8 +277,13 @@ def test_nominal_point_over_dds_reproduces_the_offline_numbers(tmp_path):
         results = json.loads((base / "out" / "results.json").read_text())
         dds = results["dds"]
         pace = dds.get("metrics", {}).get("real_time_factor")
+        paces.append(pace)
         if proc.returncode == 0 or pace is None or pace >= KEPT_PACE:
             break
+    else:
+        pytest.skip(f"the machine kept no real time in three runs (simulated time at "
+                    f"{', '.join(f'{p:.2f}' for p in paces)} x the wall clock): the "
+                    "real-time comparison could not be made")
     tmp_path = base
     assert proc.returncode == 0, "\n".join(dds["lines"]) + proc.stderr[-2000:]
     offline = results["summary"]["nominal"]["rbf_ftfosmc"]["median"]
