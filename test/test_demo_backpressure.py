@@ -4,7 +4,8 @@
 ahead of what the recorder has written (the recorder's ``~/progress``). Here the recorder is
 stopped (SIGSTOP) once the run has started (it reported 50 messages of every step topic), until
 the simulator says it waits: without the backpressure the loop would run on and overflow the
-recorder's 1000-deep subscriptions (2001 steps). Real processes on ROS domain 66, localhost discovery; every wait polls a condition.
+recorder's 1000-deep subscriptions (2001 steps). Real processes on ROS domain 66, localhost
+discovery; every wait polls a condition.
 """
 
 from __future__ import annotations
