@@ -53,6 +53,7 @@ from usv_control.apps.bringup import (
 from usv_control.apps.experiment import plan_runs, write_outputs
 from usv_control.bags.reader import read_bag
 from usv_control.bags.runlog import runlog_from_bag
+from usv_control.bags.topics import namespaced
 from usv_control.config.nodes import InputMode
 from usv_control.config.scenario import Scenario, load_scenario
 from usv_control.control.allocation import AllocatorConfig
@@ -209,8 +210,8 @@ def lockstep_run(scenario_file: Path, scenario: Scenario, controller: str, bag: 
         if actuated(scenario):
             # the allocator's topics are no start gate of any node: the simulator starts only
             # once the recorder records them, so the bag holds every actuator command
-            ns = "/" + namespace.strip("/") if namespace and namespace.strip("/") else ""
-            wanted = [f"recording {ns}/{t} " for t in ACTUATOR_TOPICS if t != "actuator_states"]
+            wanted = [f"recording {namespaced(namespace or '', t)} " for t in ACTUATOR_TOPICS
+                      if t != "actuator_states"]
             wait_for(lambda: all(w in group.log_text("usv_recorder") for w in wanted), 60.0,
                      "the recorder to record the allocator's topics", group, cancel, Cancelled)
             group.start(simulator[0])
@@ -254,9 +255,8 @@ def actuator_trace_from_bag(bag: str | Path, log: RunLog,
     from usv_control.analysis.actuated import ActuatorTrace
 
     cfg = allocator or AllocatorConfig()
-    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    names = {k: f"{ns}/{k}" for k in ("controller/command", *ACTUATOR_TOPICS,
-                                      "ground_truth/applied_wrench")}
+    names = {k: namespaced(namespace, k) for k in ("controller/command", *ACTUATOR_TOPICS,
+                                                    "ground_truth/applied_wrench")}
     data = read_bag(bag, topics=set(names.values()))
 
     def by_stamp(topic: str, read) -> dict[int, np.ndarray]:

@@ -21,6 +21,7 @@ import numpy as np
 
 from usv_control.bags.reader import read_bag
 from usv_control.bags.runlog import BagContentError
+from usv_control.bags.topics import namespaced
 from usv_control.studies.identification.fit import Record, velocity_from_pose
 from usv_msgs_py.conventions import InvalidMessage
 from usv_msgs_py.frames import FrameConvention
@@ -35,11 +36,6 @@ __all__ = ["COMMAND_TOPICS", "record_from_bag"]
 #: Stamped command topics, in order of preference, then the unstamped one.
 COMMAND_TOPICS = ("excite/command", "controller/command")
 _HELD_TOPIC = "cmd_wrench"
-
-
-def _absolute(namespace: str, name: str) -> str:
-    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    return f"{ns}/{name}"
 
 
 def _measurements(series: list, odometry: bool, convention: FrameConvention
@@ -67,7 +63,7 @@ def _measurements(series: list, odometry: bool, convention: FrameConvention
 def _commands(data: dict, namespace: str, convention: FrameConvention
               ) -> tuple[np.ndarray, np.ndarray, str]:
     for rel in COMMAND_TOPICS:
-        series = data.get(_absolute(namespace, rel), [])
+        series = data.get(namespaced(namespace, rel), [])
         stamps, values = [], []
         for _, msg in series:
             try:
@@ -77,14 +73,14 @@ def _commands(data: dict, namespace: str, convention: FrameConvention
             stamps.append(time_to_nanoseconds(msg.header.stamp) * 1e-9)
             values.append(tau)
         if stamps:
-            return np.array(stamps), np.array(values), _absolute(namespace, rel) + " (stamped)"
-    series = data.get(_absolute(namespace, _HELD_TOPIC), [])
+            return np.array(stamps), np.array(values), namespaced(namespace, rel) + " (stamped)"
+    series = data.get(namespaced(namespace, _HELD_TOPIC), [])
     if series:
         return (np.array([t_ns * 1e-9 for t_ns, _ in series]),
                 np.array([tau_from_wrench(m, convention) for _, m in series]),
-                _absolute(namespace, _HELD_TOPIC) + " (held from reception)")
+                namespaced(namespace, _HELD_TOPIC) + " (held from reception)")
     raise BagContentError("no commands on " + ", ".join(
-        _absolute(namespace, t) for t in (*COMMAND_TOPICS, _HELD_TOPIC)))
+        namespaced(namespace, t) for t in (*COMMAND_TOPICS, _HELD_TOPIC)))
 
 
 def record_from_bag(bag: str | Path, namespace: str = "",
@@ -97,8 +93,8 @@ def record_from_bag(bag: str | Path, namespace: str = "",
             command.
     """
     bag = Path(bag)
-    pose_topic, odom_topic = _absolute(namespace, "pose"), _absolute(namespace, "odom")
-    wanted = {pose_topic, odom_topic} | {_absolute(namespace, t)
+    pose_topic, odom_topic = namespaced(namespace, "pose"), namespaced(namespace, "odom")
+    wanted = {pose_topic, odom_topic} | {namespaced(namespace, t)
                                         for t in (*COMMAND_TOPICS, _HELD_TOPIC)}
     data = read_bag(bag, topics=wanted)
     if data.get(pose_topic):

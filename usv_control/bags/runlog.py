@@ -22,6 +22,7 @@ import numpy as np
 
 from usv_control.analysis.runlog import RunLog
 from usv_control.bags.reader import read_bag
+from usv_control.bags.topics import namespaced
 from usv_control.control.trajectories import SampledReference
 from usv_msgs_py.conventions import InvalidMessage
 from usv_msgs_py.frames import FrameConvention
@@ -50,11 +51,6 @@ TOPICS = {
 
 class BagContentError(ValueError):
     """The bag lacks what an analysis needs (the message says what)."""
-
-
-def _absolute(namespace: str, name: str) -> str:
-    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
-    return f"{ns}/{name}"
 
 
 def _by_stamp(series: Sequence[tuple[int, Any]], read) -> dict[int, np.ndarray]:
@@ -119,7 +115,7 @@ def runlog_from_bag(bag: str | Path, name: str | None = None, namespace: str = "
         BagContentError: No valid odometry, commands or reference path in the bag.
     """
     bag = Path(bag)
-    topics = {role: _absolute(namespace, rel) for role, rel in
+    topics = {role: namespaced(namespace, rel) for role, rel in
               {**TOPICS, "odom": state_topic}.items()}
     data = read_bag(bag, topics=set(topics.values()))
     series = {role: data.get(topic, []) for role, topic in topics.items()}

@@ -9,10 +9,17 @@ from __future__ import annotations
 
 from collections.abc import Collection, Iterable, Sequence
 
-__all__ = ["DEFAULT_EXCLUDED_TOPICS", "is_hidden_topic", "select_topics", "topic_wanted"]
+__all__ = ["DEFAULT_EXCLUDED_TOPICS", "is_hidden_topic", "namespaced", "select_topics",
+           "topic_wanted"]
 
 #: Topics every node creates; not recorded unless asked for (``include_hidden``).
 DEFAULT_EXCLUDED_TOPICS: tuple[str, ...] = ("/rosout", "/parameter_events")
+
+
+def namespaced(namespace: str, name: str) -> str:
+    """The absolute name of the relative topic ``name`` in ``namespace`` (``""``: the root)."""
+    ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+    return f"{ns}/{name}"
 
 
 def is_hidden_topic(name: str) -> bool:
