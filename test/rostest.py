@@ -140,6 +140,31 @@ class Probe:
                 raise AssertionError(f"timed out after {timeout} s waiting for {what}")
             self.executor.spin_once(timeout_sec=0.01)
 
+    def call(self, client: Any, request: Any, what: str, procs: Sequence[Proc] = (),
+             timeout: float = 60.0, resend_s: float = 5.0) -> Any:
+        """Answer of an idempotent service call (get/set parameters, get_state).
+
+        Waits for the service, sends ``request`` and sends it again every ``resend_s`` s
+        until an answer came: a server that has not yet matched this client's response
+        reader drops its answer (``service_is_ready`` sees only the request side), which
+        under load can last seconds. Fails after ``timeout`` s or if a process died.
+        """
+        self.spin_until(client.service_is_ready, timeout, f"the service of {what}", procs)
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            resend = min(deadline, time.monotonic() + resend_s)
+            try:
+                self.spin_until(future.done, max(0.0, resend - time.monotonic()), what, procs)
+                return future.result()
+            except AssertionError as exc:
+                if not str(exc).startswith("timed out"):
+                    raise  # a process died
+                if time.monotonic() >= deadline:
+                    raise AssertionError(f"timed out after {timeout} s waiting for {what}"
+                                         ) from None
+                client.remove_pending_request(future)
+
     def spin_for(self, seconds: float) -> None:
         """Spin for a fixed span (to observe that something does *not* happen, or to pace)."""
         end = time.monotonic() + seconds

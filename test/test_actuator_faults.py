@@ -191,12 +191,11 @@ def test_the_allocator_node_takes_units_out_of_service(tmp_path: Path) -> None:
                      [alloc])
         assert command_for([1.0, 0.3, 0.2])[BOW] != 0.0  # in service: used
         setter = p.node.create_client(SetParameters, "/usv_allocator/set_parameters")
-        p.spin_until(setter.service_is_ready, 20, "the parameter service", [alloc])
-        fut = setter.call_async(SetParameters.Request(parameters=[Parameter(
+        result = p.call(setter, SetParameters.Request(parameters=[Parameter(
             name="available.bow_thruster", value=ParameterValue(
-                type=ParameterType.PARAMETER_BOOL, bool_value=False))]))
-        p.spin_until(fut.done, 10, "set_parameters", [alloc])
-        assert fut.result().results[0].successful, fut.result().results[0].reason
+                type=ParameterType.PARAMETER_BOOL, bool_value=False))]), "set_parameters",
+            [alloc]).results[0]
+        assert result.successful, result.reason
         p.spin_until(lambda: values().get("out_of_service") == "bow_thruster", 30,
                      "the bow thruster out", [alloc])
         cap = np.array([float(x) for x in values()["capability_at_rest"].strip("[]").split()])

@@ -32,6 +32,8 @@ DRAG = -(_P.X_u * U0 + _P.X_uu * U0 * U0 + _P.X_uuu * U0 ** 3)  # [N] at U0, abo
 STEADY = np.array([DRAG, 0.0, 0.0])  # body FRD
 SETTLED = 50  # consecutive states within the tolerance that count as settled
 RATE_WINDOW = 0.01
+WATCHDOG_S = 5.0  # [s] wall; long, so that a slow probe never trips it in the lockstep phases
+INPUT_TIMEOUT_S = 0.5  # [s] wall, the allocator's, in its own phase only
 
 
 def _stamp(msg) -> float:
@@ -153,6 +155,9 @@ def _check_rates(commands: list) -> None:
 
 
 def test_allocator_drives_the_actuated_simulator(tmp_path: Path) -> None:
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
     from usv_msgs_py.joint_state import joint_state_from_actuators
 
     env = ros_env(100, tmp_path)
@@ -162,9 +167,11 @@ def test_allocator_drives_the_actuated_simulator(tmp_path: Path) -> None:
         sim = start("simulator", node_command(
             SIM, "-p", "mode:=lockstep", "-p", "input_mode:=actuators", "-p",
             "disturbance_scale:=0.0", "-p", f"initial_velocity:=[{U0}, 0.0, 0.0]", "-p",
-            "watchdog_s:=1.0", "-p", "progress_period_s:=0.0", params_file=None))
+            f"watchdog_s:={WATCHDOG_S}", "-p", "progress_period_s:=0.0", params_file=None))
+        # the lockstep phases must not depend on how fast this process answers: the input
+        # timeout is long until its own phase (set there to INPUT_TIMEOUT_S)
         alloc = start("allocator", node_command(
-            ALLOCATOR, "-p", "diagnostics_period_s:=0.1", "-p", "input_timeout_s:=0.5",
+            ALLOCATOR, "-p", "diagnostics_period_s:=0.1", "-p", "input_timeout_s:=60.0",
             "-p", f"rate_window_s:={RATE_WINDOW}", params_file=None))
         loop = _Loop(p, [sim, alloc])
 
@@ -191,9 +198,8 @@ def test_allocator_drives_the_actuated_simulator(tmp_path: Path) -> None:
         settled = _settled_since(loop, 0.0, STEADY, 1e-6)
         first = [m for m in loop.applied if _stamp(m) > 0.0][0]
         assert _rel(_tau(first), STEADY) > 0.5  # the servos really started from rest
-        assert settled > 2.0  # about 14 servo time constants (offline: 3.5 s)
-        if loop.counter("timeouts") == 0:  # (a stall beyond the input timeout restarts it)
-            assert settled < 5.0
+        assert 2.0 < settled < 5.0  # about 14 servo time constants (offline: 3.5 s)
+        assert loop.counter("timeouts") == 0
         # the allocator's own estimate: the request, met exactly at every step
         assert max(_rel(_tau(m), STEADY) for m in loop.achieved) < 1e-6
         assert loop.counter("infeasible") == 0 and loop.counter("feasible") > 300
@@ -252,15 +258,24 @@ def test_allocator_drives_the_actuated_simulator(tmp_path: Path) -> None:
 
         # ---- the simulator's watchdog zeros an actuator command that stopped coming
         n_states = len(loop.states)
-        warned = sim.text().count("no command for 1 s: zero thrust")
+        warning = f"no command for {WATCHDOG_S:g} s: zero thrust"
+        warned = sim.text().count(warning)
         loop.direct_pub.publish(joint_state_from_actuators([60.0, 60.0, 0.0, 0.0, 0.0], 0.0))
-        loop.until(lambda: sim.text().count("no command for 1 s: zero thrust") > warned,
-                   "the watchdog")
+        loop.until(lambda: sim.text().count(warning) > warned, "the watchdog", 60.0)
         loop.until(lambda: len(loop.states) > n_states and
                    abs(_cmd(loop.states[-1])[0]) < 1.0, "the propellers run down")
         assert max(_cmd(m)[0] for m in loop.states[n_states:]) > 1.0  # it did spin up
 
-        # ---- input timeout: zero, one rate window at a time
+        # ---- input timeout: zero, one rate window at a time (reconfigured for it)
+        assert loop.set("cleanup") == "unconfigured"
+        result = p.call(p.node.create_client(SetParameters, "/usv_allocator/set_parameters"),
+                        SetParameters.Request(parameters=[Parameter(
+                            name="input_timeout_s", value=ParameterValue(
+                                type=ParameterType.PARAMETER_DOUBLE,
+                                double_value=INPUT_TIMEOUT_S))]),
+                        "set_parameters", [sim, alloc]).results[0]
+        assert result.successful, result.reason
+        assert loop.set("configure") == "inactive"
         assert loop.set("activate") == "active"
         loop.until(lambda: loop.wrench_pub.get_subscription_count() == 1, "cmd_wrench again")
         n_cmd = len(loop.commands)
@@ -270,18 +285,21 @@ def test_allocator_drives_the_actuated_simulator(tmp_path: Path) -> None:
         assert peak[0] > 50.0
         timeouts0 = loop.counter("timeouts")
         loop.request = None  # the controller went quiet
+        quiet = len(loop.commands) - n_cmd - 1  # the last command of a request (or after)
         loop.until(lambda: loop.counter("timeouts") > timeouts0, "the timeout counted")
         loop.until(lambda: np.all(_cmd(loop.commands[-1]) == 0.0), "the zero command")
         ramp = loop.commands[n_cmd:]
         _check_rates(ramp)
         speeds = [_cmd(m)[0] for m in ramp]
-        top = int(np.argmax(speeds))
+        # (a request in flight may still raise it once; a stall of this process during the
+        # ramp-up could only have started an earlier ramp-down, before ``quiet``)
+        top = quiet + int(np.argmax(speeds[quiet:]))
         down = speeds[top:]
         assert all(b <= a for a, b in zip(down, down[1:]))  # straight down, never up
         assert sum(0.0 < v < peak[0] for v in down) >= 5  # in steps, not at once
         steps = np.abs(np.diff([_cmd(m) for m in ramp[top:]], axis=0))
         assert np.all(steps <= CS2_ACTUATORS.rates * RATE_WINDOW * (1 + 1e-9))  # tick by tick
-        assert "no wrench request for 0.5 s: commanding zero" in alloc.text()
+        assert f"no wrench request for {INPUT_TIMEOUT_S:g} s: commanding zero" in alloc.text()
 
         # ---- SIGINT: both exit 0
         loop.client.close()

@@ -177,14 +177,12 @@ def test_configure_fails_on_a_bad_parameter_and_the_node_stays_unconfigured(
             client.change_state("/usv_controller", "activate")
 
         setter = p.node.create_client(SetParameters, "/usv_controller/set_parameters")
-        p.spin_until(setter.service_is_ready, 30, "set_parameters", [ctl])
 
         def set_rate(value: float):
-            fut = setter.call_async(SetParameters.Request(parameters=[Parameter(
+            return p.call(setter, SetParameters.Request(parameters=[Parameter(
                 name="rate_hz", value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                     double_value=value))]))
-            p.spin_until(fut.done, 30, "set_parameters", [ctl])
-            return fut.result().results[0]
+                                                     double_value=value))]),
+                "set_parameters", [ctl]).results[0]
 
         assert set_rate(50.0).successful  # unconfigured: the node settings may change
         assert client.change_state("/usv_controller", "configure") == "inactive"

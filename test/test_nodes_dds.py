@@ -518,14 +518,11 @@ def test_runtime_gain_changes_are_validated(tmp_path: Path) -> None:
         def set_gain(name: str, value: float):
             req = SetParameters.Request(parameters=[Parameter(name=name, value=ParameterValue(
                 type=ParameterType.PARAMETER_DOUBLE, double_value=value))])
-            fut = setter.call_async(req)
-            p.spin_until(fut.done, 10, "set_parameters", [ctl])
-            return fut.result().results[0]
+            return p.call(setter, req, "set_parameters", [ctl]).results[0]
 
         def get_gain(name: str) -> float:
-            fut = getter.call_async(GetParameters.Request(names=[name]))
-            p.spin_until(fut.done, 10, "get_parameters", [ctl])
-            return fut.result().values[0].double_value
+            return p.call(getter, GetParameters.Request(names=[name]), "get_parameters",
+                          [ctl]).values[0].double_value
 
         refused = set_gain("ftfosmc.alpha_s", -1.0)
         assert not refused.successful and "alpha_s" in refused.reason

@@ -50,10 +50,8 @@ def test_the_node_reports_the_tuned_gains(tuned_file, tmp_path: Path) -> None:
     with processes(env, tmp_path) as start, probe(env) as p:
         ctl = start("controller", node_command(CONTROLLER, params_file=tuned_file))
         getter = p.node.create_client(GetParameters, "/usv_controller/get_parameters")
-        p.spin_until(getter.service_is_ready, 30, "the parameter service", [ctl])
-        fut = getter.call_async(GetParameters.Request(names=["controller", *TUNED]))
-        p.spin_until(fut.done, 10, "get_parameters", [ctl])
-        values = fut.result().values
+        values = p.call(getter, GetParameters.Request(names=["controller", *TUNED]),
+                        "get_parameters", [ctl]).values
     assert values[0].string_value == "afntsmc"
     assert [v.double_value for v in values[1:]] == list(TUNED.values())
 
