@@ -539,14 +539,16 @@ def test_a_missing_achieved_wrench_is_waited_for_a_bounded_time(tmp_path: Path) 
 
     The probe has a publisher on ``allocator/achieved_wrench`` (the controller's start gate
     wants one) but sends nothing on it. The controller answers state 0; state 1 must wait for
-    the achieved wrench of command 0, and after ``input_timeout_s`` without it step anyway,
+    the achieved wrench of command 0, and after ``achieved_wrench_timeout_s`` without it step
+    anyway,
     counting ``achieved_timeouts`` and warning: the loop never hangs on a dead allocator.
     """
     _, _, WrenchStamped, _, _ = _msgs()
     COMMAND_QOS, _, _, _ = _qos()
     with controller_harness(89, tmp_path, "-p", "trigger:=odometry", "-p", "rate_hz:=50.0",
                             "-p", "achieved_wrench_feedback:=true", "-p",
-                            "input_timeout_s:=0.5", "-p", "diagnostics_period_s:=0.05",
+                            "achieved_wrench_timeout_s:=0.5", "-p",
+                            "diagnostics_period_s:=0.05",
                             "-p", "min_command_subscribers:=1") as harness:
         p, ctl, cmds, diags, odom_pub, path_pub = harness
         achieved_pub = p.node.create_publisher(WrenchStamped, "allocator/achieved_wrench",

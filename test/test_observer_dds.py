@@ -47,24 +47,47 @@ def _lab_sensor() -> dict:
     return out
 
 
+DURATION = 14.0  # [s] simulated, of the closed loop through the observer
+
+
 def _params_file(tmp_path: Path) -> Path:
-    """config/realtime.yaml's settings, the lab sensor in pose mode and the observer."""
+    """config/realtime.yaml's laws and disturbance, the lab sensor in pose mode, the observer:
+    a lockstep loop simulator -> pose -> observer -> odom -> controller -> cmd_wrench.
+
+    The simulator steps on each command and publishes /clock; the observer fuses what came and
+    publishes its estimate at each /clock time; the controller steps on it. Nothing waits on
+    the wall clock (watchdogs 30 s), so the result is the same on any machine and any load.
+    """
     doc = {
         "usv_simulator": {"ros__parameters": {
-            "mode": "realtime", "odom_rate_hz": 100.0, "step_s": 0.001, "watchdog_s": 0.5,
+            "mode": "lockstep", "odom_rate_hz": 100.0, "step_s": 0.001, "watchdog_s": 30.0,
             "disturbance_scale": 0.45, "initial_pose_ned": [0.0, 0.0, 0.75 * math.pi],
-            "sensor": _lab_sensor()}},
-        "usv_observer": {"ros__parameters": {"publish_rate_hz": 100.0,
+            "stop_after_s": DURATION, "progress_period_s": 0.0,
+            # the probe on ground_truth/odom, the observer and the probe on pose before the
+            # first state (a measurement the observer misses is not sent again); until the
+            # first measurement (10-12 ms) nothing can answer: run up to it
+            "min_odom_subscribers": 1, "min_measurement_subscribers": 2,
+            "run_up_to_measurement": True, "sensor": _lab_sensor()}},
+        "usv_observer": {"ros__parameters": {"publish_on": "clock",
+                                             "wrench_input": "controller_command",
                                              "diagnostics_period_s": 0.2}},
         "usv_controller": {"ros__parameters": {
             "autostart": True, "controller": "rbf_ftfosmc", "rate_hz": 100.0,
-            "trigger": "odometry", "input_timeout_s": 0.3}},
+            "trigger": "odometry", "input_timeout_s": 0.3,
+            "min_command_subscribers": 2}},  # the simulator and this probe
         "usv_trajectory": {"ros__parameters": {
-            "shape": "figure_eight", "origin_ned": [0.1, 0.1], "horizon_s": 120.0}},
+            "shape": "figure_eight", "origin_ned": [0.1, 0.1], "horizon_s": 120.0,
+            "start_at_now": False, "start_time_s": 0.0}},
     }
     path = tmp_path / "observer_stack.yaml"
     path.write_text(yaml.safe_dump(doc))
     return path
+
+
+def _unique(msgs: list) -> list:
+    """The first message of each stamp."""
+    seen: set[float] = set()
+    return [m for m in msgs if not (_stamp(m) in seen or seen.add(_stamp(m)))]
 
 
 def _planar(odoms) -> tuple[np.ndarray, np.ndarray]:
@@ -80,75 +103,94 @@ def _planar(odoms) -> tuple[np.ndarray, np.ndarray]:
 def test_pose_only_simulator_observer_controller_track(tmp_path: Path) -> None:
     """simulator (lab sensor, pose mode) -> pose -> observer -> odom -> controller tracks.
 
-    Judged by the simulator's exact state (``ground_truth/odom``) against the reference path at
-    the same stamps, from 6 s of simulated time after the first estimate on: the planar error
-    stays below 2 cm (the exact-state realtime configuration reaches 1 cm within 5 s,
-    test_nodes_dds.test_realtime_configuration_tracks). The observer's own position error at
-    its output stamps (each predicted to its publication time) stays below 1 cm there (about
-    2-3 mm: the 1 mm noise and the prediction over the latency; a stall of the realtime
-    simulator on a loaded machine adds to it).
+    A lockstep loop on simulated time (see ``_params_file``). Judged by the simulator's exact
+    state (``ground_truth/odom``) against the reference path at the same stamps from 6 s on:
+    the planar error stays below 1 cm (measured 2.4 mm; the exact-state configuration reaches
+    1 cm within 5 s, test_nodes_dds.test_realtime_configuration_tracks; the earlier realtime
+    run of this chain under the boat settings measured 26 cm). The observer's own position
+    error at its output stamps (each the estimate predicted to a step of the simulation)
+    stays below 5 mm there: five times the 1 mm noise (about 1-2 mm: the noise and the
+    prediction over the 10-12 ms latency). Every state is answered by one estimate and one
+    command, and every measurement is fused.
     """
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from geometry_msgs.msg import PoseWithCovarianceStamped, Wrench
     from nav_msgs.msg import Odometry
     from nav_msgs.msg import Path as PathMsg
 
     from usv_msgs_py.path import reference_from_path
-    from usv_msgs_py.qos import ANALYSIS_QOS, DIAGNOSTICS_QOS, PATH_QOS
+    from usv_msgs_py.qos import (
+        ANALYSIS_QOS,
+        COMMAND_QOS,
+        DIAGNOSTICS_QOS,
+        PATH_QOS,
+        publisher_profile,
+    )
 
     env = ros_env(82, tmp_path)
     cfg = _params_file(tmp_path)
-    # the realtime start gate: simulated time starts once the controller's command publisher
-    # and the observer's pose subscription are matched, so no start-up stall of the four
-    # processes is integrated under zero thrust
-    doc = yaml.safe_load(cfg.read_text())
-    doc["usv_simulator"]["ros__parameters"]["min_command_publishers"] = 1
-    cfg.write_text(yaml.safe_dump(doc))
     with processes(env, tmp_path) as start, probe(env) as p:
         truth = p.record(Odometry, "ground_truth/odom", ANALYSIS_QOS)
         estimates = p.record(Odometry, "odom", ANALYSIS_QOS)  # deep and reliable: all of them
         poses = p.record(PoseWithCovarianceStamped, "pose", ANALYSIS_QOS)
+        commands = p.record(Wrench, "cmd_wrench", publisher_profile(COMMAND_QOS))
         paths = p.record(PathMsg, "reference_path", PATH_QOS)
         diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         nodes = [start(n, node_command(m, params_file=cfg))
                  for n, m in (("trajectory", TRAJECTORY), ("observer", OBSERVER),
-                              ("controller", CONTROLLER), ("simulator", SIMULATOR))]
-
-        def span() -> float:
-            if not estimates or not truth:
-                return 0.0
-            return _stamp(truth[-1]) - _stamp(estimates[0])
-
-        p.spin_until(lambda: span() >= 14.0 and paths, 150,
-                     "14 s of simulated tracking on the observer's odom", nodes)
+                              ("controller", CONTROLLER))]
+        p.spin_until(lambda: paths and p.node.count_subscribers("odom") >= 2, 60,
+                     "the path and the controller on odom", nodes)
+        sim = start("simulator", node_command(SIMULATOR, params_file=cfg))
+        p.spin_until(lambda: len(poses) >= 10, 60, "the first measurements", [*nodes, sim])
         # the simulator in pose mode publishes no odom: the observer is its only source
         assert p.node.count_publishers("odom") == 1
         assert p.node.count_publishers("pose") == 1
+        p.spin_until(lambda: sim.proc.poll() is not None, 300,
+                     f"{DURATION:g} s of simulated tracking through the observer",
+                     nodes)
+        assert sim.proc.returncode == 0, sim.text()[-2000:]
+
+        def last(msgs) -> float:
+            return _stamp(msgs[-1]) if msgs else -1.0
+        p.spin_until(lambda: min(last(truth), last(estimates)) >= DURATION - 1e-6
+                     and len(commands) >= len(_unique(estimates)), 30,
+                     "the last state, estimate and command", nodes)
+        p.spin_until(lambda: int(diagnostics_values(diags, "usv_observer").get(
+            "published", 0)) >= len(estimates), 30, "the observer's final report", nodes)
         obs_diag = diagnostics_values(diags, "usv_observer")
+    assert "Traceback" not in "".join(n.text() for n in [*nodes, sim])
+    # lockstep: one state per 10 ms step, each answered by one estimate and one command (a
+    # state the simulator re-published while it waited for the first command, the observer
+    # re-published too)
+    assert len(estimates) - len(_unique(estimates)) == int(obs_diag["republished"])
+    t_true, xy_true = _planar(_unique(truth))
+    np.testing.assert_allclose(np.diff(t_true), 0.01, atol=1e-9)
+    t_est, xy_est = _planar(_unique(estimates))
+    np.testing.assert_allclose(np.diff(t_est), 0.01, atol=1e-9)
+    assert t_est[-1] == pytest.approx(DURATION) and t_est[0] <= 0.02 + 1e-9
+    assert len(commands) == t_est.size
     stamps, ref = reference_from_path(paths[0])
-    t_true, xy_true = _planar(truth)
-    t0 = _stamp(estimates[0])
-    late = t_true >= t0 + 6.0
-    assert late.sum() >= 500  # 8 s at 100 Hz, whatever the machine's pace
+    late = t_true >= 6.0
+    assert late.sum() == round((DURATION - 6.0) / 0.01) + 1
     # reference (NED) at the true states' stamps, in ENU
     ref_e = np.interp(t_true[late], stamps, ref[:, 1])
     ref_n = np.interp(t_true[late], stamps, ref[:, 0])
     err = np.hypot(xy_true[late, 0] - ref_e, xy_true[late, 1] - ref_n)
-    assert err.max() < 0.02, f"tracking error up to {err.max():.4f} m"
-    # the observer's estimate against the truth at its own stamps, over the same window (a
-    # realtime simulator stalled by the start-up load of four processes on two cores catches
-    # up under one held command, which the observer cannot know: early errors are not its own)
-    t_est, xy_est = _planar(estimates)
-    inside = (t_est >= t0 + 6.0) & (t_est >= t_true[0]) & (t_est <= t_true[-1])
-    ex = xy_est[inside, 0] - np.interp(t_est[inside], t_true, xy_true[:, 0])
-    ey = xy_est[inside, 1] - np.interp(t_est[inside], t_true, xy_true[:, 1])
-    obs_err = np.hypot(ex, ey)
-    assert obs_err.max() < 0.01, f"observer error up to {obs_err.max():.4f} m"
-    # measurements: stamped with their sample times, 50 Hz on the simulator's time grid
+    assert err.max() < 0.01, f"tracking error up to {err.max():.4f} m"
+    # the observer's estimate against the truth at its own stamps (the same grid)
+    inside = t_est >= 6.0
+    truth_at = {round(t * 100): xy for t, xy in zip(t_true, xy_true)}
+    obs_err = np.array([np.hypot(*(xy - truth_at[round(t * 100)]))
+                        for t, xy in zip(t_est[inside], xy_est[inside])])
+    assert obs_err.size == late.sum()
+    assert obs_err.max() < 0.005, f"observer error up to {obs_err.max():.4f} m"
+    # measurements: stamped with their sample times, 50 Hz on the simulator's time grid, and
+    # each one fused (none late, none refused)
     dt = np.diff([_stamp(m) for m in poses])
     assert np.allclose(dt, 0.02, atol=2e-6)
     assert poses[0].pose.covariance[0] == pytest.approx(1e-6)  # (1 mm)^2 on the wire
-    assert obs_diag["health"] == "ok" and int(obs_diag["accepted"]) > 400
+    assert obs_diag["health"] == "ok" and int(obs_diag["accepted"]) == len(poses)
     assert sum(int(v) for k, v in obs_diag.items() if k.startswith("rejected_")) == 0
     print(f"tracking error after 6 s: max {err.max() * 1e3:.2f} mm, RMS "
           f"{math.sqrt(np.mean(err ** 2)) * 1e3:.2f} mm; observer position error: max "

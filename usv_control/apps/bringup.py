@@ -23,10 +23,10 @@ from functools import partial
 from pathlib import Path
 from typing import Any
 
-__all__ = ["DEFAULT_DOMAIN", "MANAGED_NODES", "NODE_MODULES", "RECORDED_LOCKSTEP_GATES",
-           "STACK_TOPICS", "NodeDied", "NodeSpec", "ProcessGroup", "clean_shared_memory",
-           "lockstep_overrides", "log_tail", "namespaced_params_file", "ros_environment",
-           "run_bringup", "wait_for"]
+__all__ = ["DEFAULT_DOMAIN", "LOCKSTEP_WATCHDOG_S", "MANAGED_NODES", "NODE_MODULES",
+           "RECORDED_LOCKSTEP_GATES", "STACK_TOPICS", "NodeDied", "NodeSpec", "ProcessGroup",
+           "clean_shared_memory", "lockstep_overrides", "log_tail", "namespaced_params_file",
+           "ros_environment", "run_bringup", "wait_for"]
 
 #: Python module of each node (the console scripts call their ``main``).
 NODE_MODULES = {
@@ -56,16 +56,24 @@ RECORDED_LOCKSTEP_GATES = {
     "usv_simulator": {"min_odom_subscribers": "2", "min_ground_truth_subscribers": "1"},
     "usv_controller": {"min_command_subscribers": "2", "min_diagnostics_subscribers": "1"},
 }
+#: Simulator watchdog of a lockstep run [s, wall]: long, so that a loaded machine that stalls
+#: the loop for seconds changes nothing (only a commander that died trips it).
+LOCKSTEP_WATCHDOG_S = 30.0
+
+
 def lockstep_overrides(rate_hz: float, recorded: bool) -> dict[str, dict[str, str]]:
     """Per-node parameter overrides of a deterministic lockstep run.
 
     The simulator advances one control period per command, the controller steps on each
-    odometry message (its stamps are the clock), the reference starts at t = 0; with
+    odometry message (its stamps are the clock), the reference starts at t = 0, no wall-clock
+    timeout acts on a loop that is only slow (:data:`LOCKSTEP_WATCHDOG_S`); with
     ``recorded`` the start gates of :data:`RECORDED_LOCKSTEP_GATES` are added.
     """
     out = {"usv_trajectory": {"start_at_now": "false", "start_time_s": "0.0"},
-           "usv_controller": {"trigger": "odometry"},
-           "usv_simulator": {"mode": "lockstep", "odom_rate_hz": repr(float(rate_hz))}}
+           # a stalled loop (a loaded machine) is waited for: no wall-clock timeout acts
+           "usv_controller": {"trigger": "odometry", "achieved_wrench_timeout_s": "60.0"},
+           "usv_simulator": {"mode": "lockstep", "odom_rate_hz": repr(float(rate_hz)),
+                             "watchdog_s": repr(LOCKSTEP_WATCHDOG_S)}}
     if recorded:
         for node, gates in RECORDED_LOCKSTEP_GATES.items():
             out[node].update(gates)

@@ -41,6 +41,7 @@ import numpy as np
 
 from usv_control.analysis.runlog import RunLog
 from usv_control.apps.bringup import (
+    LOCKSTEP_WATCHDOG_S,
     STACK_TOPICS,
     NodeDied,
     NodeSpec,
@@ -105,7 +106,7 @@ class DemoSettings:
     domain: int = 60
     ground_truth_decimation: int | None = None
     diagnostics_decimation: int | None = None
-    watchdog_s: float = 5.0
+    watchdog_s: float = LOCKSTEP_WATCHDOG_S
     timeout_factor: float = 20.0
     parallel: int = 2
     max_recorder_lag: int = 200

@@ -153,6 +153,11 @@ class ControllerNodeConfig:
                             "real vessel: commands start only when an operator activates")
     achieved_wrench_feedback: bool = param(False, "feed allocator/achieved_wrench back to the "
                                            "law's anti-windup (see anti_windup)")
+    achieved_wrench_timeout_s: float = param(0.5, "odometry trigger with the feedback: a step "
+                                             "waiting longer than this for the achieved wrench "
+                                             "of the last command runs without it (wall time; "
+                                             "long in a lockstep run) [s]", 0.0, 3600.0,
+                                             open_low=True)
     command_bound: tuple[float, float, float] = param(
         (1e4, 1e4, 1e4), "largest |X| N, |Y| N, |N| N m ever sent on cmd_wrench, whatever the "
         "law computes (with finite saturation the smaller counts); set it for the vessel", 0.0,
@@ -202,6 +207,13 @@ class SimulatorNodeConfig:
                                       0, 100)
     min_ground_truth_subscribers: int = param(0, "lockstep: and when every ground_truth/* "
                                               "topic has this many", 0, 100)
+    min_measurement_subscribers: int = param(0, "lockstep with the sensor: and when its "
+                                             "measurement topic (pose or odom) has this many "
+                                             "(an observer)", 0, 100)
+    run_up_to_measurement: bool = param(False, "lockstep with the sensor: until the first "
+                                        "command, step at zero thrust without waiting while "
+                                        "no measurement is out (a stack behind an observer "
+                                        "cannot answer before its first measurement)")
     min_command_publishers: int = param(0, "realtime: start the simulated time only when the "
                                         "command topic (cmd_wrench or actuator_commands) has "
                                         "this many publishers and every ground_truth/* topic "
@@ -374,6 +386,7 @@ class PublishOn(enum.Enum):
 
     TIMER = "timer"              # at publish_rate_hz on the node clock
     MEASUREMENT = "measurement"  # after each fused measurement
+    CLOCK = "clock"              # on each /clock message: a lockstep simulation's steps
 
 
 @dataclass(frozen=True)
@@ -385,8 +398,10 @@ class ObserverNodeConfig:
     wrench_input: WrenchInput = param(WrenchInput.CMD_WRENCH, "model input: cmd_wrench "
                                       "(stamped on arrival), controller_command or "
                                       "applied_wrench (WrenchStamped, by stamp)")
-    publish_on: PublishOn = param(PublishOn.TIMER, "publish odom at publish_rate_hz (timer) "
-                                  "or after each fused measurement")
+    publish_on: PublishOn = param(PublishOn.TIMER, "publish odom at publish_rate_hz (timer), "
+                                  "after each fused measurement, or at each /clock time "
+                                  "(clock: a lockstep simulator's steps; measurements are "
+                                  "fused at the next /clock, which is then the present)")
     publish_rate_hz: float = param(100.0, "rate of odom with publish_on timer [Hz]", 0.1,
                                    10000.0)
     measurement_timeout_s: float = param(0.5, "stop publishing odom when the newest fused "

@@ -39,8 +39,9 @@ actuator command) race. So in lockstep with feedback the node owes one achieved 
 command it sent, and the step for a new state waits until every owed one has come
 (``deferred_steps``): exactly the offline loop, step k, feed achieved k, step k+1. The
 allocator answers every request once (a refused one too), so the wait ends with the answer;
-should it not come within ``input_timeout_s`` of wall time the step runs without it
-(``achieved_timeouts``). Without feedback, or with the timer trigger, nothing waits.
+should it not come within ``achieved_wrench_timeout_s`` of wall time the step runs without
+it (``achieved_timeouts``; a lockstep run sets it long, so that a slow machine does not change
+the result). Without feedback, or with the timer trigger, nothing waits.
 """
 
 from __future__ import annotations
@@ -395,11 +396,11 @@ class ControllerNode(ManagedNode):
             self._control(stamp_hint=stamp)
 
     def _check_owed(self) -> None:
-        """Wall timer: a step deferred for longer than ``input_timeout_s`` runs without it."""
+        """Wall timer: a step deferred beyond ``achieved_wrench_timeout_s`` runs without it."""
         if self._deferred is None or not self._active:
             return
         waited = time.monotonic() - self._deferred_wall
-        if waited <= self.config.input_timeout_s:
+        if waited <= self.config.achieved_wrench_timeout_s:
             return
         self.counters["achieved_timeouts"] += 1
         self.get_logger().warn(f"no achieved wrench for the last command after {waited:.2f} s: "

@@ -7,14 +7,19 @@ and GNSS/INS drivers publish) or, with ``input: odometry``, noisy ``nav_msgs/Odo
 clock), or with ``wrench_input`` the ``geometry_msgs/WrenchStamped`` of ``controller/command`` or
 ``ground_truth/applied_wrench`` (by their stamps). Publishes ``odom`` (``nav_msgs/Odometry``: the
 filtered pose in ``odom`` ENU, the estimated body velocity in ``base_link`` FLU, both with the
-filter's covariance) at ``publish_rate_hz`` on the node clock, or after each fused measurement,
-and a status on ``/diagnostics``.
+filter's covariance) at ``publish_rate_hz`` on the node clock, after each fused measurement, or
+(``publish_on: clock``, a lockstep simulation) at each ``/clock`` time, and a status on
+``/diagnostics``.
 
 Time: measurements are fused by their stamps (the sample time), never by arrival; each output is
 the estimate predicted to the time it is published and stamped with it (with the timer: the
 newest point ``k / publish_rate_hz`` of the node clock, so successive outputs are whole periods
 apart however the timer jitters), so the sensor's latency is compensated and a controller
-stepping on ``odom`` sees the present. Bad input (refused by
+stepping on ``odom`` sees the present. With ``publish_on: clock`` the present is the newest
+``/clock`` time (whatever ``use_sim_time``): measurements and wrenches wait for the next
+``/clock`` message, are fused with it as the present, and the estimate at that time is
+published once per new time, so a lockstep loop simulator -> pose -> observer -> odom ->
+controller -> command steps on simulated time alone. Bad input (refused by
 the message conversion, or by the filter: non-finite, covariance not symmetric positive
 semi-definite, stamped in the future or before the retained history, an outlier by the
 filter's innovation gate) is counted per reason and never reaches the estimate. An estimate
@@ -31,12 +36,14 @@ from __future__ import annotations
 import math
 import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseWithCovarianceStamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
 
 from usv_control.config.nodes import (
     EKF_PREFIX,
@@ -63,6 +70,7 @@ from usv_msgs_py.odometry import covariances_from_odometry, odometry_from_state,
 from usv_msgs_py.pose_covariance import pose_from_pose_with_covariance
 from usv_msgs_py.qos import (
     ANALYSIS_QOS,
+    CLOCK_QOS,
     COMMAND_QOS,
     DIAGNOSTICS_QOS,
     MEASUREMENT_QOS,
@@ -103,7 +111,8 @@ class ObserverNode(Node):
         #: Counters of filters replaced after a non-finite estimate (kept in the totals).
         self._carried: dict[str, int] = {}
         self.counters = {"invalid_measurements": 0, "invalid_wrenches": 0, "wrenches": 0,
-                         "published": 0, "timeouts": 0, "non_finite_estimates": 0,
+                         "published": 0, "republished": 0, "timeouts": 0,
+                         "non_finite_estimates": 0,
                          **{f"implausible_{k}": 0 for k in PLAUSIBILITY_REASONS
                             if k != "non_finite"}}
         self._seen_rejected = dict(self.observer.rejected)
@@ -111,6 +120,10 @@ class ObserverNode(Node):
         self._last_published = -math.inf
         self._last_estimate: Estimate | None = None
         self._update_cost = 0.0
+        #: publish_on clock: the newest /clock time [s] and the inputs waiting for the next
+        self._clock_now = -math.inf
+        self._pending: list[Callable[[float], None]] = []
+        self._last_odom: Odometry | None = None
         self._odom_pub = self.create_publisher(Odometry, "odom", ODOMETRY_PUBLISHER_QOS)
         self._diag_pub = analysis_publisher(self, DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         if cfg.input is MeasurementInput.POSE:
@@ -130,9 +143,12 @@ class ObserverNode(Node):
                                      ANALYSIS_QOS)
         if cfg.publish_on is PublishOn.TIMER:
             self.create_timer(1.0 / cfg.publish_rate_hz, self._on_timer)
+        elif cfg.publish_on is PublishOn.CLOCK:
+            self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_QOS)
         self.create_timer(cfg.diagnostics_period_s, self._publish_diagnostics)
-        when = (f"at {cfg.publish_rate_hz:g} Hz" if cfg.publish_on is PublishOn.TIMER
-                else "after each measurement")
+        when = {PublishOn.TIMER: f"at {cfg.publish_rate_hz:g} Hz",
+                PublishOn.MEASUREMENT: "after each measurement",
+                PublishOn.CLOCK: "at each /clock time"}[cfg.publish_on]
         self.get_logger().info(
             f"EKF on {values['nominal_model']}: {source} and {wrench} in, odom out {when}; "
             f"silent after {cfg.measurement_timeout_s:g} s without a valid measurement")
@@ -140,22 +156,31 @@ class ObserverNode(Node):
     # ------------------------------------------------------------------------ inputs
 
     def _now(self) -> float:
+        if self.config.publish_on is PublishOn.CLOCK:
+            return self._clock_now
         return self.get_clock().now().nanoseconds * 1e-9
 
+    def _take(self, fuse: Callable[[float], None]) -> None:
+        """Fuse an input now, or with ``publish_on: clock`` at the next /clock time."""
+        if self.config.publish_on is PublishOn.CLOCK:
+            self._pending.append(fuse)
+        else:
+            fuse(self._now())
+
     def _on_pose(self, msg: PoseWithCovarianceStamped) -> None:
-        now = self._now()
         try:
             eta, cov, stamp = pose_from_pose_with_covariance(msg, self.config.world_frame,
                                                              self._frames)
         except InvalidMessage as exc:
             self._invalid(exc)
             return
-        start = time.perf_counter()
-        ok = self.observer.add_pose(stamp, eta, cov, now)
-        self._fused(ok, start, now)
+
+        def fuse(now: float) -> None:
+            start = time.perf_counter()
+            self._fused(self.observer.add_pose(stamp, eta, cov, now), start, now)
+        self._take(fuse)
 
     def _on_odometry(self, msg: Odometry) -> None:
-        now = self._now()
         cfg = self.config
         try:
             eta, nu, stamp = state_from_odometry(msg, cfg.world_frame, cfg.body_frame,
@@ -164,9 +189,12 @@ class ObserverNode(Node):
         except InvalidMessage as exc:
             self._invalid(exc)
             return
-        start = time.perf_counter()
-        ok = self.observer.add_odometry(stamp, eta, pose_cov, nu, twist_cov, now)
-        self._fused(ok, start, now)
+
+        def fuse(now: float) -> None:
+            start = time.perf_counter()
+            ok = self.observer.add_odometry(stamp, eta, pose_cov, nu, twist_cov, now)
+            self._fused(ok, start, now)
+        self._take(fuse)
 
     def _invalid(self, exc: InvalidMessage) -> None:
         self.counters["invalid_measurements"] += 1
@@ -186,22 +214,22 @@ class ObserverNode(Node):
             self._publish(now, now)
 
     def _on_wrench(self, msg: Wrench) -> None:
-        now = self._now()
         try:
             tau = tau_from_wrench(msg, self._frames)
         except InvalidMessage as exc:
             self._invalid_wrench(exc)
             return
+        # stamped on arrival: with publish_on clock the newest /clock time
+        now = self._now()
         self._add_wrench(now, tau, now)
 
     def _on_wrench_stamped(self, msg: WrenchStamped) -> None:
-        now = self._now()
         try:
             tau, stamp = tau_from_wrench_stamped(msg, self.config.body_frame, self._frames)
         except InvalidMessage as exc:
             self._invalid_wrench(exc)
             return
-        self._add_wrench(stamp, tau, now)
+        self._take(lambda now: self._add_wrench(stamp, tau, now))
 
     def _add_wrench(self, stamp: float, tau: np.ndarray, now: float) -> None:
         if self.observer.add_wrench(stamp, tau, now):
@@ -212,6 +240,23 @@ class ObserverNode(Node):
         self.get_logger().warn(f"ignoring wrench: {exc}", throttle_duration_sec=2.0)
 
     # ------------------------------------------------------------------------ output
+
+    def _on_clock(self, msg: Clock) -> None:
+        """publish_on clock: fuse what came since the last /clock, then publish at its time."""
+        t = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        repeat = t <= self._clock_now
+        self._clock_now = max(self._clock_now, t)
+        pending, self._pending = self._pending, []
+        for fuse in pending:
+            fuse(self._clock_now)
+        if (repeat and not pending and self._last_odom is not None
+                and self._last_published == self._clock_now):
+            # a lockstep simulator re-publishing the state it waits on: so is its estimate
+            # (a consumer that missed it answers now, one that has it ignores the duplicate)
+            self._odom_pub.publish(self._last_odom)
+            self.counters["republished"] += 1
+            return
+        self._publish(self._clock_now, self._clock_now)
 
     def _on_timer(self) -> None:
         # stamps on the grid k / publish_rate_hz of the node clock, so a consumer stepping on
@@ -257,10 +302,10 @@ class ObserverNode(Node):
             self._restart_filter()
             return
         cfg = self.config
-        self._odom_pub.publish(odometry_from_state(est.eta, est.nu, t, cfg.world_frame,
-                                                   cfg.body_frame, est.pose_covariance,
-                                                   est.twist_covariance,
-                                                   convention=self._frames))
+        self._last_odom = odometry_from_state(est.eta, est.nu, t, cfg.world_frame,
+                                              cfg.body_frame, est.pose_covariance,
+                                              est.twist_covariance, convention=self._frames)
+        self._odom_pub.publish(self._last_odom)
         self._last_published = t
         self._last_estimate = est
         self.counters["published"] += 1

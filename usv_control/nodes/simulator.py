@@ -13,7 +13,11 @@ Modes:
 * ``lockstep``: after publishing the state at ``t_k`` it waits for one command, then
   integrates one period ``1/odom_rate_hz`` and publishes ``t_{k+1}``: deterministic and as
   fast as the loop allows. Until the first command arrives it re-publishes ``t_0``; with
-  ``stop_after_s`` it exits once the command for the final state arrived.
+  ``stop_after_s`` it exits once the command for the final state arrived. With the sensor
+  on, each step publishes the measurements then available, the exact state on
+  ``ground_truth/odom`` and ``/clock``; ``run_up_to_measurement`` steps at zero thrust until
+  the first measurement is out, so a loop closed through ``usv_observer`` (``publish_on:
+  clock``) starts (nothing behind the sensor can answer before it).
 
 Recorder backpressure (``max_recorder_lag`` > 0, lockstep only): the simulator subscribes
 ``usv_recorder/progress`` (``std_msgs/UInt64``: the fewest messages the recorder has written
@@ -222,6 +226,7 @@ class SimulatorNode(Node):
         self._awaiting = False          # lockstep: a state is out, its command not yet in
         self._published_wall = 0.0
         self._ready = False             # lockstep: the subscriber start gate passed
+        self._measured = False          # the sensor has published a measurement
         self._next_progress = node.progress_period_s
         self._wall_start = time.monotonic()
         self.commands = 0
@@ -319,6 +324,7 @@ class SimulatorNode(Node):
                 self._odom_pub.publish(odometry_from_state(
                     m.pose, m.twist, stamp, cfg.world_frame, cfg.body_frame,
                     m.pose_covariance, m.twist_covariance, convention=self._frames))
+            self._measured = True
         self._measurements = []
 
     def _advance(self, duration_s: float) -> None:
@@ -343,6 +349,10 @@ class SimulatorNode(Node):
             return False  # backpressure: the recorder's progress must be heard from t = 0
         if self._loop_pub.get_subscription_count() < cfg.min_odom_subscribers:
             return False
+        if self.sensor is not None and cfg.min_measurement_subscribers > 0:
+            out = self._pose_pub if self._pose_pub is not None else self._odom_pub
+            if out.get_subscription_count() < cfg.min_measurement_subscribers:
+                return False
         if self.actuated and cfg.min_odom_subscribers > 0:
             if self._command_sub.get_publisher_count() < 1:
                 return False
@@ -564,7 +574,10 @@ class SimulatorNode(Node):
         if not self._awaiting:
             return
         if self._last_command_wall is None:
-            if now - self._published_wall > 0.1:  # waiting for the controller to start
+            if self.config.run_up_to_measurement and not self._measured:
+                self._awaiting = False  # nothing behind the sensor can answer yet
+                self._step()
+            elif now - self._published_wall > 0.1:  # waiting for the controller to start
                 self._publish_state()
             return
         if self._final and self._watchdog_expired(now):
