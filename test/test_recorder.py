@@ -557,8 +557,8 @@ def test_records_1khz_odometry_losslessly_and_latched_path(
     # was published nor after the recorder stopped (causality, whatever the machine's speed)
     stamps = np.array([t for t, _ in raw["/odom"]])
     assert np.all(np.diff(stamps) >= 0)
-    assert np.all(stamps >= np.array(sent_ns)) and t_before <= stamps[0]
-    assert stamps[-1] <= t_after
+    assert np.all(stamps >= np.array(sent_ns)) and t_before <= stamps[0]  # wall-clock order
+    assert stamps[-1] <= t_after  # wall-clock order
 
     decoded = read_bag(bag, topics={"/reference_path"})["/reference_path"][0][1]
     assert [p.pose.position.y for p in decoded.poses] == [0.0, 2.0, 4.0, 6.0, 8.0]

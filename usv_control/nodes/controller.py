@@ -29,7 +29,8 @@ replaces the old one in one assignment, between two control steps, and a step re
 A path that arrives while the previous one is still being taken in replaces it in the queue
 (``superseded_paths``), so a planner publishing faster than the intake never builds a
 backlog. ``/diagnostics`` reports the longest gap between control steps of each window
-(``max_step_gap_ms``) and the cost of the last intake (``path_intake_ms``).
+(``max_step_gap_ms``), the cost of the last intake (``path_intake_ms``) and the commands sent
+while a path was being taken in (``steps_during_intake``: control went on meanwhile).
 
 Achieved-wrench feedback (``achieved_wrench_feedback``): each ``allocator/achieved_wrench``
 is fed to the law (:meth:`feed_achieved`) as the wrench the last command produced. With the
@@ -111,6 +112,8 @@ class _LatestWork:
         self._item: bytes | None = None
         self._stopped = False
         self.superseded = 0
+        #: A work is running now (read by other threads: a plain flag, set around the work).
+        self.busy = False
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
@@ -138,12 +141,15 @@ class _LatestWork:
                 if self._stopped:
                     return
                 item, self._item = self._item, None
+            self.busy = True
             try:
                 self._work(item)
             except Exception:
                 if not self._stopped:  # a bug: let it show
                     raise
                 return  # the node went away under a long work (e.g. its logger)
+            finally:
+                self.busy = False
 
 
 class ControllerNode(ManagedNode):
@@ -180,7 +186,8 @@ class ControllerNode(ManagedNode):
                          "non_finite_commands": 0, "clipped_commands": 0,
                          "absurd_resets": 0, "paths": 0, "activations": 0,
                          "achieved_wrenches": 0, "invalid_achieved": 0,
-                         "deferred_steps": 0, "achieved_timeouts": 0}
+                         "deferred_steps": 0, "achieved_timeouts": 0,
+                         "steps_during_intake": 0}
         self._sync_achieved = False  # lockstep with feedback: a step waits for the answer
         self._achieved_sub = None
         self._owed_timer = None
@@ -463,7 +470,9 @@ class ControllerNode(ManagedNode):
         return None
 
     def _stepped(self) -> None:
-        """Note a command sent now (for ``max_step_gap_ms``)."""
+        """Note a command sent now (``max_step_gap_ms``, ``steps_during_intake``)."""
+        if self._intake is not None and self._intake.busy:
+            self.counters["steps_during_intake"] += 1  # the intake did not hold control up
         now = time.monotonic()
         if self._last_step_wall is not None:
             self._max_step_gap = max(self._max_step_gap, now - self._last_step_wall)
