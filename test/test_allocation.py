@@ -18,14 +18,14 @@ P = CS2_ACTUATORS
 LO, HI, RATES = P.lower, P.upper, P.rates
 
 
-def weighted_error(a, tau, u):
+def weighted_error(a, tau, u, w=(1.0, 1.0, 1.0)):
     e = np.asarray(tau) - MODEL.wrench(a, u)
-    return float(e @ e)
+    return float(e @ (np.asarray(w) * e))
 
 
-def global_best(tau, u, lo=LO, hi=HI):
-    """Smallest squared wrench error over the command box (differential evolution)."""
-    res = differential_evolution(weighted_error, list(zip(lo, hi)), args=(tau, u), seed=1,
+def global_best(tau, u, lo=LO, hi=HI, w=(1.0, 1.0, 1.0)):
+    """Smallest weighted squared wrench error over the command box (differential evolution)."""
+    res = differential_evolution(weighted_error, list(zip(lo, hi)), args=(tau, u, w), seed=1,
                                  tol=1e-12, maxiter=1500, popsize=25, polish=True)
     return res.fun
 
@@ -218,3 +218,68 @@ def test_config_is_validated():
         build(AllocatorConfig, {"tolerance": -1.0})
     with pytest.raises(ParamError, match="error_weights"):
         build(AllocatorConfig, {"error_weights": (1.0, 0.0, 1.0)})
+
+
+#: The lab-vessel files' error weights: X, Y, N errors of 1 N, 1 N, 1 N m cost 1, 10, 1000.
+LAB_WEIGHTS = (1.0, 10.0, 1000.0)
+
+
+@pytest.mark.parametrize(("tau", "u"), [([0.0, 3.0, 0.0], 0.4), ([1.0, 0.0, 2.5], -0.2),
+                                        ([-8.0, 1.0, 1.0], 0.4)])
+def test_weighted_infeasible_requests_minimise_the_weighted_error(tau, u):
+    """With the lab files' weights the saturated allocation is the global minimum of the
+    *weighted* error, which is not the unweighted one's (the weights are used)."""
+    weighted = ThrustAllocator(config=AllocatorConfig(error_weights=LAB_WEIGHTS))
+    r = weighted.allocate(tau, u)
+    assert not r.feasible and not r.refused
+    best = global_best(tau, u, w=LAB_WEIGHTS)
+    assert best > 1e-3
+    assert weighted_error(r.commands, tau, u, LAB_WEIGHTS) <= best * (1 + 1e-5) + 1e-10
+    plain = ThrustAllocator().allocate(tau, u)
+    assert weighted_error(plain.commands, tau, u, LAB_WEIGHTS) > best * (1 + 1e-3)
+
+
+def test_effort_weights_move_the_effort_between_actuators():
+    """A feasible request met either way; a bow thruster 100 times as expensive is used less
+    and the main propellers and rudders make up for it."""
+    tau, u = [1.0, 0.3, 0.2], 0.3
+    cheap = ThrustAllocator().allocate(tau, u)
+    dear = ThrustAllocator(config=AllocatorConfig(effort_weights=(1.0, 100.0, 1.0))
+                           ).allocate(tau, u)
+    assert cheap.feasible and dear.feasible
+    np.testing.assert_allclose(dear.achieved, tau, atol=1e-6)
+    assert abs(dear.forces[2]) < 0.5 * abs(cheap.forces[2])  # T3, the bow thrust [N]
+    assert abs(dear.forces[3]) + abs(dear.forces[4]) > abs(cheap.forces[3]) + abs(
+        cheap.forces[4])  # more rudder lift
+
+
+def test_smoothing_weight_holds_the_forces_near_the_last_ones():
+    """Between two feasible requests the allocation trades effort for change: with a large
+    smoothing weight the forces move less from the last ones (in the effort's own norm
+    ``sum q_i df_i^2``) and cost more effort than with none; each request is met."""
+    moved, effort = {}, {}
+    for lam in (0.0, 100.0):
+        allocator = ThrustAllocator(config=AllocatorConfig(smoothing_weight=lam))
+        first = allocator.allocate([1.0, 0.3, 0.2], 0.3)
+        second = allocator.allocate([1.0, 0.1, 0.25], 0.3)
+        assert first.feasible and second.feasible
+        q = allocator._q  # the effort normalisation, the same for both weights
+        d = second.forces - first.forces
+        moved[lam], effort[lam] = float(q @ (d * d)), float(q @ second.forces ** 2)
+    assert moved[100.0] < 0.9 * moved[0.0], moved  # measured 0.0149 against 0.0207
+    assert effort[100.0] > effort[0.0], effort
+
+
+def test_a_failed_qp_holds_the_last_command(monkeypatch):
+    """DAQP failing on every piece: the allocator holds its last command within the limits,
+    says why, and reports the request as not met (nothing new reaches an actuator)."""
+    import daqp
+
+    allocator = ThrustAllocator()
+    good = allocator.allocate([1.0, 0.3, 0.2], 0.3)
+    assert good.feasible
+    monkeypatch.setattr(daqp, "solve", lambda *a, **k: (np.zeros(7), 0.0, -1, {}))
+    r = allocator.allocate([-2.0, 0.5, 0.5], 0.3, 0.01)
+    assert not r.feasible and not r.refused
+    assert r.reason == "allocation QP failed; holding the last command"
+    np.testing.assert_array_equal(r.commands, good.commands)

@@ -79,12 +79,15 @@ class _Loop:
         self.queue: list[np.ndarray] = []  # requests to send before ``request``
         self.request: np.ndarray | None = None  # answer each new state with this (None: mute)
         self.every_state = False  # also answer re-published states (the inactive check)
+        self.until_stepped = False  # answer every state until the vessel stepped once
         self.answered: float | None = None
         self.sent: list[tuple[float, np.ndarray]] = []  # (state stamp, request) answered
 
     def _on_odom(self, msg) -> None:
         self.odom.append(msg)
         stamp = _stamp(msg)
+        if self.until_stepped and stamp > 0.0:
+            self.until_stepped = self.every_state = False
         if self.request is None or (stamp == self.answered and not self.every_state):
             return
         tau = self.queue.pop(0) if self.queue else self.request
@@ -192,7 +195,10 @@ def test_allocator_drives_the_actuated_simulator(tmp_path: Path) -> None:
         loop.every_state = False  # (t0 answered: silent until the allocator listens)
         assert loop.set("activate") == "active"
         loop.until(lambda: loop.wrench_pub.get_subscription_count() == 1, "cmd_wrench matched")
-        loop.answered = None  # now answer the re-published initial state
+        # now answer the re-published initial state, each time until the vessel steps: an
+        # actuator command sent before the simulator matched the allocator's writer is lost
+        # (this simulator has no start gate), and the same request again changes nothing
+        loop.answered, loop.every_state, loop.until_stepped = None, True, True
         loop.until(lambda: _settled_since(loop, 0.0, STEADY, 1e-6) is not None,
                    "the applied wrench within 1e-6 of the request", 60.0)
         settled = _settled_since(loop, 0.0, STEADY, 1e-6)

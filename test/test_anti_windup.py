@@ -160,3 +160,52 @@ def test_adaptive_gain_scope():
     assert np.array_equal(k_on[0], k_none[0])
     assert np.all(k_on[1:] == k_on[0])
     assert np.array_equal(k_off, k_none)  # out of scope: as without anti-windup
+
+
+def _yaw_deficit(delta: float):
+    """``achieved(tau)``: the command plus the wrench ``M [0, 0, delta]``: a deficit of the
+    yaw acceleration ``delta`` [rad/s^2] alone, whatever the heading (yaw does not rotate)."""
+    column = parameter_set("B_completed").mass_matrix()[:, 2]
+    return lambda tau: tau + delta * column
+
+
+def _fed(mode: str, delta: float, **options) -> np.ndarray:
+    """Commands of the unlimited paper law on one fixed state sequence (no plant: the inputs
+    are the same whatever the law does), each command fed back with a yaw deficit ``delta``."""
+    cfg = _config("rbf_ftfosmc", mode, saturation=(0.0, 0.0, 0.0))
+    law = make_controller(dataclasses.replace(
+        cfg, common=dataclasses.replace(cfg.common, **options)), DT)
+    achieved, ref, taus = _yaw_deficit(delta), Circle(), []
+    for k in range(100):
+        t = k * DT
+        r = ref.sample(t)
+        eta = np.array([0.3 * np.cos(t), -0.2 + 0.1 * t, 0.4 * np.sin(2 * t)])
+        nu = np.array([0.1, -0.05 * np.cos(t), 0.02])
+        taus.append(law.step(t, eta, nu, r.x_r, r.x_r_dot, r.x_r_ddot).copy())
+        law.feed_achieved(achieved(taus[-1]))
+    return np.array(taus)
+
+
+def test_freeze_acts_beyond_the_tolerance_only():
+    """anti_windup_tolerance: a deficit 0.9 x the tolerance is no deficit (the commands are
+    those of the law without anti-windup, bit for bit), 1.1 x it freezes the weights."""
+    tol = 1e-3
+    none = _fed("none", 0.9 * tol)
+    assert np.array_equal(_fed("freeze", 0.9 * tol, anti_windup_tolerance=tol), none)
+    assert np.abs(_fed("freeze", 1.1 * tol, anti_windup_tolerance=tol)
+                  - _fed("none", 1.1 * tol)).max() > 1e-6
+
+
+def test_back_calculation_multiplies_the_deficit_by_its_gain():
+    """anti_windup_gain k_b: the correction is k_b x deficit, so halving the gain and doubling
+    the deficit gives the same commands (to the rounding of ``tau + deficit`` before the law
+    takes the difference back: 6e-13 N of 555 N measured; a gain or deficit that entered
+    otherwise moves them by ~10 N), a gain of zero is no anti-windup, bit for bit."""
+    d = 0.05  # rad/s^2: well beyond the tolerance
+    base = _fed("back_calculation", d, anti_windup_gain=1.0)
+    np.testing.assert_allclose(_fed("back_calculation", 2 * d, anti_windup_gain=0.5), base,
+                               rtol=0.0, atol=1e-9)
+    assert np.array_equal(_fed("back_calculation", d, anti_windup_gain=0.0),
+                          _fed("none", d))
+    assert np.abs(_fed("back_calculation", 2 * d, anti_windup_gain=1.0) - base).max() > 1e-6
+    assert np.abs(base - _fed("none", d)).max() > 1e-6

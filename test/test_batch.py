@@ -121,11 +121,13 @@ def test_fast_batch_agrees_in_the_states(name, monkeypatch):
     for i, single in enumerate(singles):
         log = rec.log(name, vessel=i, diverged_at_s=res.diverged_at_s[i])
         assert log.t.shape == single.t.shape
+        # docs/batch.md: states to ~1e-14 and tau to ~1e-9 over a second (measured 5.1e-14
+        # and 1.7e-9 at most); the bounds leave 20-60x for other processors' kernels
         for key in ("eta", "nu", "error", "surface", "f_hat"):
             a, b = getattr(log, key), getattr(single, key)
-            assert np.allclose(a, b, rtol=0.0, atol=1e-9, equal_nan=True), key
-        # the command is ill-conditioned near the surface: a looser bound (docs/batch.md)
-        assert np.abs(log.tau - single.tau).max() <= 1e-6
+            assert np.allclose(a, b, rtol=0.0, atol=1e-12, equal_nan=True), key
+        # the command is ill-conditioned near the surface: a looser bound
+        assert np.abs(log.tau - single.tau).max() <= 1e-7
 
 
 def test_batch_of_one_is_the_single_run():

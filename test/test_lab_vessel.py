@@ -25,6 +25,36 @@ def _short(tmp_path: Path, seconds: float, controllers: list[str]) -> Path:
     return path
 
 
+def _capability_by_slsqp() -> np.ndarray:
+    """Largest |X|, |Y|, |N| met alone at rest, by a second method: SLSQP on the force model.
+
+    Per axis and sign, maximise that component of ``CyberShip2Actuators.wrench`` over the
+    actuator box with the other two components held at zero, from 30 seeded starts (the
+    problem is not convex); the project computes it by bisection on the allocator's
+    feasibility instead.
+    """
+    from scipy.optimize import minimize
+
+    from usv_sim.actuators import CS2_ACTUATORS, CyberShip2Actuators
+
+    model = CyberShip2Actuators()
+    lo, hi = np.asarray(CS2_ACTUATORS.lower), np.asarray(CS2_ACTUATORS.upper)
+    rng = np.random.default_rng(0)
+    best = np.zeros(3)
+    for i in range(3):
+        others = [j for j in range(3) if j != i]
+        cons = [{"type": "eq", "fun": lambda x, j=j: model.wrench(x, 0.0)[j]} for j in others]
+        for sign in (1.0, -1.0):
+            for _ in range(30):
+                r = minimize(lambda x, i=i, sign=sign: -sign * model.wrench(x, 0.0)[i],
+                             lo + rng.random(5) * (hi - lo), method="SLSQP",
+                             bounds=list(zip(lo, hi)), constraints=cons,
+                             options={"maxiter": 500, "ftol": 1e-12})
+                if r.success and np.abs(model.wrench(r.x, 0.0)[others]).max() < 1e-7:
+                    best[i] = max(best[i], -r.fun)
+    return best
+
+
 def test_lab_vessel_scenario_plans_every_controller_and_mode():
     runs = plan_runs(load_scenario(SCENARIO))
     assert len(runs) == 12
@@ -39,13 +69,15 @@ def test_short_lab_vessel_run_end_to_end(tmp_path):
     result = run_experiment(sc, out, progress=None, plots=True)
     names = ["rbf_ftfosmc", "rbf_ftfosmc+freeze", "nftsmc", "nftsmc+freeze"]
     assert [k for k in result if k in names] == names
-    cap = result["rbf_ftfosmc"]["actuator_capability"]
-    assert 7.5 < cap[0] < 12.0 and 1.0 < cap[1] < 1.6 and 0.7 < cap[2] < 0.9  # docs table
+    # the capability the report states (docs table: 11.34 N, 1.37 N, 0.81 N m), against a
+    # second method; the project's bisection stops at 1e-4 relative, below the optimum
+    cap = np.asarray(result["rbf_ftfosmc"]["actuator_capability"])
+    best = _capability_by_slsqp()
+    assert np.all(cap <= best * (1 + 1e-6)) and np.all(cap >= best * (1 - 3e-4)), (cap, best)
     for name in names:
         a = result[name]["actuators"]
         assert len(a["peak"]) == 5 and all(0.0 <= f <= 1.0 + 1e-12 for f in a["peak_fraction"])
         assert 0.0 <= a["saturated_time_s"] <= 3.0
-        assert a["achieved_energy"] > 0.0
         assert result[name]["minimum_time_s"] > 0.0
         # the time-optimal manoeuvre (docs/minimum_time.md), or the box bound it falls back
         # to; the capability box (rest to rest, bang-bang: 2 sqrt(d / a) at the box's
@@ -78,3 +110,12 @@ def test_actuated_run_respects_limits_and_feeds_back(tmp_path):
     assert np.all(trace.actuators >= lo - 1e-12) and np.all(trace.actuators <= hi + 1e-12)
     assert np.array_equal(log.tau, trace.requested)
     assert not trace.feasible.all()
+    # the reported energy, by hand: each achieved wrench held over its step, the last not
+    from usv_control.analysis.actuated import actuator_metrics
+
+    m = actuator_metrics(trace, run.actuators)
+    by_hand = sum(float(trace.achieved[k] @ trace.achieved[k]) * (trace.t[k + 1] - trace.t[k])
+                  for k in range(len(trace.t) - 1))
+    assert m["achieved_energy"] == pytest.approx(by_hand, rel=1e-12) and by_hand > 0.1
+    assert m["saturated_time_s"] == pytest.approx(
+        0.01 * np.count_nonzero(~trace.feasible[:-1]), abs=1e-12)

@@ -258,35 +258,119 @@ def test_bringup_no_activate_leaves_the_controller_inactive(tmp_path: Path) -> N
     assert data.get("/cmd_wrench", []) == []  # ... and never commanded
 
 
+def _offline_commands(states: list, path_msg, achieved_of, law_values: dict) -> np.ndarray:
+    """The commands the node should send: the core law and guard, stepped by hand.
+
+    ``states``: the Odometry messages sent; ``achieved_of(tau)``: the achieved wrench fed
+    back after each command (before the next step, as the node's lockstep feedback orders it).
+    """
+    from usv_control.config.nodes import controller_node_param_specs
+    from usv_control.control.command_guard import CommandGuard
+    from usv_control.control.controllers import controller_config, make_controller
+    from usv_control.control.trajectories import SampledReference
+    from usv_control.nodes.controller import _NODE_KEYS
+    from usv_msgs_py.odometry import state_from_odometry
+    from usv_msgs_py.path import reference_from_path
+
+    values = {sp.name: sp.default for sp in controller_node_param_specs()} | law_values
+    cfg = controller_config({k: v for k, v in values.items() if k not in _NODE_KEYS})
+    law = make_controller(cfg, 1.0 / RATE_HZ)
+    guard = CommandGuard(cfg.common.saturation, values["command_bound"],
+                         values["absurd_factor"])
+    reference = SampledReference(*reference_from_path(path_msg))
+    out = []
+    for msg in states:
+        eta, nu, t = state_from_odometry(msg)
+        ref = reference.sample(t)
+        tau = law.step(t, eta, nu, ref.x_r, ref.x_r_dot, ref.x_r_ddot)
+        tau = guard.check(tau, law.state.tau_unsaturated).tau
+        out.append(tau)
+        law.feed_achieved(achieved_of(tau))
+    return np.array(out)
+
+
 def test_achieved_wrench_feeds_the_anti_windup(tmp_path: Path) -> None:
-    """With feedback on, each achieved wrench reaches the law; a NaN one is refused, counted."""
-    from geometry_msgs.msg import WrenchStamped
+    """Each achieved wrench reaches the law, in order: the node's commands are the core law's
+    stepped by hand with the same states and feedback, and a feedback that shows a deficit
+    (half of each command delivered) changes them; a NaN one is refused and counted.
 
-    from usv_msgs_py.qos import COMMAND_QOS
-    from usv_msgs_py.wrench import wrench_stamped_from_tau
+    The probe plays vessel and allocator in lockstep: state k, the node's command k, the
+    achieved wrench k, then state k + 1 (the node waits for the achieved wrench before
+    stepping, so the order holds whatever DDS does across topics).
+    """
+    from geometry_msgs.msg import Wrench, WrenchStamped
+    from nav_msgs.msg import Odometry
+    from nav_msgs.msg import Path as PathMsg
 
+    from usv_control.apps.lifecycle import LifecycleClient
+    from usv_control.control.trajectories import Circle, sample_poses
+    from usv_msgs_py.odometry import odometry_from_state
+    from usv_msgs_py.path import path_from_reference
+    from usv_msgs_py.qos import COMMAND_QOS, ODOMETRY_QOS, PATH_QOS, publisher_profile
+    from usv_msgs_py.wrench import tau_from_wrench, wrench_stamped_from_tau
+
+    law_values = {"controller": "rbf_ftfosmc", "anti_windup": "back_calculation"}
+    t0, steps = 100.0, 60
+    s_ref, poses = sample_poses(Circle(), 0.0, 60.0, 0.05)
+    path_msg = path_from_reference(s_ref + t0 - 1.0, poses, "odom")
+    # states near the start of the circle, moving a little: no physics needed, only inputs
+    states = [odometry_from_state(np.array([0.1 + 0.002 * k, 0.1 - 0.001 * k, 0.01 * k]),
+                                  np.array([0.05, 0.01, 0.02]), t0 + k / RATE_HZ)
+              for k in range(steps)]
+    feedbacks = {"met": lambda tau: tau, "half": lambda tau: 0.5 * tau}
     env = ros_env(59, tmp_path)
     with processes(env, tmp_path) as start, probe(env) as p:
         ctl = start("controller", node_command(
-            CONTROLLER, *MANAGED, "-p", "achieved_wrench_feedback:=true",
-            "-p", "anti_windup:=freeze"))
-        feed = _Feed(p, ctl)
+            CONTROLLER, *MANAGED, "-p", "trigger:=odometry", "-p",
+            "achieved_wrench_feedback:=true", "-p", "min_command_subscribers:=1",
+            *(a for k, v in law_values.items() for a in ("-p", f"{k}:={v}")),
+            params_file=None))  # the node's defaults: the offline law takes them too
+        feed = _Feed.__new__(_Feed)  # only its lifecycle and diagnostics helpers
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from usv_msgs_py.qos import DIAGNOSTICS_QOS
+        feed.p, feed.ctl = p, ctl
+        feed.diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        feed.client = LifecycleClient(30.0, node=p.node,
+                                      spin_once=lambda t: p.executor.spin_once(timeout_sec=t))
+        cmds = p.record(Wrench, "cmd_wrench", publisher_profile(COMMAND_QOS))
+        odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_QOS)
+        path_pub = p.node.create_publisher(PathMsg, "reference_path", PATH_QOS)
         achieved = p.node.create_publisher(WrenchStamped, "allocator/achieved_wrench",
                                            COMMAND_QOS)
-        assert feed.set("configure") == "inactive"
-        p.spin_until(lambda: achieved.get_subscription_count() == 1, 30, "the feedback", [ctl])
-        assert feed.set("activate") == "active"
-        sent = 0
-        while int(feed.values().get("achieved_wrenches", 0)) < 10:
-            achieved.publish(wrench_stamped_from_tau(np.array([1.0, 0.5, 0.1]), feed.now()))
-            sent += 1
-            assert sent < 3000, "the controller never counted an achieved wrench"
-            p.spin_for(0.01)
-        bad = wrench_stamped_from_tau(np.zeros(3), feed.now())
-        bad.wrench.force.x = float("nan")
-        achieved.publish(bad)
-        p.spin_until(lambda: feed.values().get("invalid_achieved") == "1", 30,
-                     "the NaN achieved wrench counted", [ctl])
+        path_pub.publish(path_msg)
+        sent: dict[str, np.ndarray] = {}
+        for name, feedback in feedbacks.items():
+            assert feed.set("configure") == "inactive"  # a fresh law each time
+            assert feed.set("activate") == "active"
+            p.spin_until(lambda: odom_pub.get_subscription_count() == 1
+                         and achieved.get_subscription_count() == 1
+                         and "reference path" in ctl.text(), 30, "the inputs", [ctl])
+            first = len(cmds)
+            for k, msg in enumerate(states):
+                odom_pub.publish(msg)
+                p.spin_until(lambda n=first + k: len(cmds) > n, 30, f"command {k}", [ctl])
+                tau = tau_from_wrench(cmds[-1])  # body FRD
+                achieved.publish(wrench_stamped_from_tau(feedback(tau), _stamp(msg)))
+            sent[name] = np.array([tau_from_wrench(w) for w in cmds[first:]])
+            p.spin_until(lambda: int(feed.values().get("achieved_wrenches", 0)) >= steps, 30,
+                         "every achieved wrench counted", [ctl])
+            assert int(feed.values()["achieved_timeouts"]) == 0
+            if name == "half":
+                bad = wrench_stamped_from_tau(np.zeros(3), t0)
+                bad.wrench.force.x = float("nan")
+                achieved.publish(bad)
+                p.spin_until(lambda: feed.values().get("invalid_achieved") == "1", 30,
+                             "the NaN achieved wrench counted", [ctl])
+            assert feed.set("deactivate") == "inactive"
+            assert feed.set("cleanup") == "unconfigured"
         feed.client.close()
         assert ctl.stop(signal.SIGINT) == 0
     assert "Traceback" not in ctl.text()
+    for name, feedback in feedbacks.items():
+        want = _offline_commands(states, path_msg, feedback, law_values)
+        assert sent[name].shape == want.shape == (steps, 3)
+        np.testing.assert_allclose(sent[name], want, rtol=1e-9, atol=1e-12, err_msg=name)
+    # and the feedback mattered: the deficit moved the commands (a node that dropped it
+    # would send the "met" commands both times)
+    assert np.abs(sent["half"] - sent["met"]).max() > 1e-3

@@ -81,6 +81,27 @@ def test_the_raw_reader_returns_the_message_readers_floats() -> None:
         assert got[2] == want[2]
 
 
+def test_the_raw_reader_takes_big_endian_odometry() -> None:
+    """A big-endian sample (encapsulation 00 00, as rosbags writes it from the same message:
+    an encoder independent of ours) gives the little-endian sample's floats bit for bit."""
+    from usv_control.bags.typestore import jazzy_typestore
+
+    ts = jazzy_typestore()
+    rng = np.random.default_rng(17)
+    for k in range(50):
+        eta, nu, t = _random_state(rng)
+        frame = FRAMES[k % len(FRAMES)] or "odom"
+        le = serialize_message(odometry_from_state(eta, nu, t, frame))
+        be = bytes(ts.serialize_cdr(ts.deserialize_cdr(le, "nav_msgs/msg/Odometry"),
+                                    "nav_msgs/msg/Odometry", little_endian=False))
+        assert be[:2] == b"\x00\x00" and be != le
+        want = state_from_odometry_cdr(le, frame)
+        got = state_from_odometry_cdr(be, frame)
+        assert got[0].tobytes() == want[0].tobytes() and got[1].tobytes() == want[1].tobytes()
+        assert got[2] == want[2] == state_from_odometry(
+            deserialize_message(le, Odometry), frame)[2]
+
+
 def _bad(field: str, value) -> Odometry:
     msg = odometry_from_state([1.0, 2.0, 0.3], [0.1, 0.0, 0.0], 3.0)
     obj = msg

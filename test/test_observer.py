@@ -117,8 +117,24 @@ def test_jacobian_matches_finite_differences_of_the_plant():
         np.testing.assert_allclose(A, num, rtol=1e-6, atol=1e-7)
 
 
+def _rk4(f, x: np.ndarray, h: float) -> np.ndarray:
+    """One classical Runge-Kutta step of ``x' = f(x)`` (the test's own, not the plant's)."""
+    k1 = f(x)
+    k2 = f(x + 0.5 * h * k1)
+    k3 = f(x + 0.5 * h * k2)
+    k4 = f(x + h * k3)
+    return x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+
 def test_prediction_follows_the_plant_exactly_without_noise():
-    """With zero initial covariance the mean is the plant's RK4 under the held wrench + bias."""
+    """With zero initial covariance the mean is the model's flow under the held wrench + bias.
+
+    Judged against the model's right-hand side integrated two ways that share nothing with the
+    filter's code path: the test's own RK4 at the filter's 0.02 s step (to round-off), and
+    scipy's DOP853 at 1e-12 tolerance (to RK4's truncation error over 0.2 s: 1.3e-11).
+    """
+    from scipy.integrate import solve_ivp
+
     obs = EkfObserver()
     obs.initialize(0.0, [1.0, 2.0, 0.5], [0.3, 0.05, 0.1], [0.5, 0.1, 0.2],
                    covariance=np.zeros((9, 9)))
@@ -126,12 +142,26 @@ def test_prediction_follows_the_plant_exactly_without_noise():
     obs.add_wrench(0.1, [0.5, 0.0, -0.3], 0.1)
     e = obs.estimate(0.2)
     plant = CyberShip2()
-    eta, nu = np.array([1.0, 2.0, 0.5]), np.array([0.3, 0.05, 0.1])
-    for k in range(10):  # max_step 0.02 s: ten steps, the wrench switches at 0.1 s
-        tau = [1.5, 0.3, 0.3] if k < 5 else [1.0, 0.1, -0.1]
-        eta, nu = plant.rk4_step(eta, nu, tau, 0.02)
-    np.testing.assert_allclose(e.eta, eta, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(e.nu, nu, rtol=0, atol=1e-12)
+
+    def rhs(tau):
+        return lambda x: np.concatenate(plant.state_derivative(x[:3], x[3:], tau))
+
+    x0 = np.array([1.0, 2.0, 0.5, 0.3, 0.05, 0.1])
+    held = [(0.1, [1.5, 0.3, 0.3]), (0.1, [1.0, 0.1, -0.1])]  # wrench + bias, switched at 0.1 s
+    x = x0
+    for span, tau in held:
+        for _ in range(round(span / 0.02)):  # max_step 0.02 s: five steps each
+            x = _rk4(rhs(tau), x, 0.02)
+    np.testing.assert_allclose(e.eta, x[:3], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(e.nu, x[3:], rtol=0, atol=1e-12)
+    exact = x0
+    for span, tau in held:
+        f = rhs(tau)
+        exact = solve_ivp(lambda _t, y, f=f: f(y), (0.0, span), exact, method="DOP853",
+                          rtol=1e-12, atol=1e-14).y[:, -1]
+    gap = np.abs(np.concatenate([e.eta, e.nu]) - exact).max()
+    print(f"EKF mean against DOP853: {gap:.2e}")
+    assert gap < 1e-9
     np.testing.assert_allclose(e.bias, [0.5, 0.1, 0.2])
     # the covariance comes from the process noise alone: the bias (a random walk) gets
     # exactly Qc * 0.2 s; pose and velocity get some, the damping takes a part back
@@ -401,6 +431,24 @@ def test_bad_input_is_counted_rejected_and_never_propagated():
     assert dirty.rejected_wrench == expected_w
     assert dirty.accepted == clean.accepted
     np.testing.assert_array_equal(_state(dirty, 1.0), _state(clean, 1.0))  # bit for bit
+
+
+def test_the_future_stamp_limit_is_future_tolerance_s():
+    """A stamp up to ``future_tolerance_s`` (10 ms) past ``now`` is taken, one beyond is not
+    (a sensor clock slightly ahead is fine, one far ahead would shift the estimate)."""
+    good = np.diag([1e-6, 1e-6, 3e-6])
+    obs = EkfObserver()
+    assert obs.params.future_tolerance_s == 0.01
+    assert obs.add_pose(1.0, [0.0, 0.0, 0.0], good, 1.0)
+    assert obs.add_pose(1.0099, [0.0, 0.0, 0.0], good, 1.0)  # 9.9 ms ahead: taken
+    assert not obs.add_pose(1.0301, [0.0, 0.0, 0.0], good, 1.02)  # 10.1 ms ahead
+    assert obs.rejected["future"] == 1 and obs.accepted == 2
+    assert obs.add_wrench(1.0299, [1.0, 0.0, 0.0], 1.02)  # 9.9 ms ahead: taken
+    assert not obs.add_wrench(1.0301, [1.0, 0.0, 0.0], 1.02)
+    assert obs.rejected_wrench["future"] == 1
+    wide = EkfObserver(dataclasses.replace(obs.params, future_tolerance_s=0.05))
+    assert wide.add_pose(1.0, [0.0, 0.0, 0.0], good, 1.0)
+    assert wide.add_pose(1.049, [0.0, 0.0, 0.0], good, 1.0)
 
 
 def test_health_and_initialisation_from_the_first_measurement():

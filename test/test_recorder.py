@@ -759,6 +759,8 @@ def test_progress_reports_the_fewest_messages_written(ros_env: dict, ros_node,
         _acked(odom_pub)
         _acked(wrench_pub)
         spin_until(lambda: seen[-1] == 25, "the report of 25 (the wrench count)", proc)
+        # never ahead: no report so far above the 25 wrenches sent (60 odometry, 25 wrenches)
+        assert max(seen) == 25, seen
         # the odometry is 35 messages ahead: the report waits for the least-written topic
         for _ in range(10):
             wrench_pub.publish(Wrench())

@@ -216,6 +216,17 @@ def test_verdicts_name_where_the_subject_stops_being_best():
 
 # ---------------------------------------------------------------------- end to end
 
+def _best_by_hand(by_controller: dict, variants) -> str:
+    """The best controller of one level, the test's own ranking (not best_controller): the
+    shortest median settling time, a run that never settled counting as longest, then the
+    lowest steady RMSE; the study's variants are not ranked."""
+    def key(kind: str) -> tuple[float, float]:
+        med = by_controller[kind]["median"]
+        ts, rmse = med["settling_time_s"], med["rmse_position_m"]
+        return (math.inf if ts is None else ts, math.inf if rmse is None else rmse)
+    return sorted((k for k in by_controller if k not in variants), key=key)[0]
+
+
 def _run_quick(tmp_path: Path, *extra: str, env=None) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-m", "usv_control.apps.cli", "study", "sensing",
                            str(STUDY), "--quick", "--out", str(tmp_path / "out"), *extra],
@@ -246,7 +257,7 @@ def test_quick_study_end_to_end(tmp_path):
     for factor, keys in spec.levels.items():
         assert f"- **{factor}**:" in report
         best = results["verdicts"][factor]["best"]
-        assert [b[1] for b in best] == [best_controller(summary[k], spec.variants)
+        assert [b[1] for b in best] == [_best_by_hand(summary[k], spec.variants)
                                         for k in keys]
         assert all(b[1] != "rbf_ftfosmc_lp" for b in best)  # a variant is never ranked
     for factor in spec.levels:

@@ -38,7 +38,6 @@ from usv_control.analysis.fixed_time import (
     summarize_times,
     sweep_verdict,
 )
-from usv_control.analysis.metrics import settling_time
 from usv_control.analysis.report import NOT_SUPPORTED, NOT_TESTABLE, PARTLY, SUPPORTED
 from usv_control.apps.study.executors import InlineExecutor, LocalExecutor
 from usv_control.config.scenario import load_scenario
@@ -58,6 +57,20 @@ VERDICT = re.compile(r"^- \*\*(.+?)\*\* — (SUPPORTED|PARTLY SUPPORTED|NOT SUPP
 
 
 # --------------------------------------------------------------------------------- sampling
+
+
+def settling_time(t, err, band):
+    """The band settling time, the test's own (not metrics.settling_time): walking back from
+    the end, the time of the sample after the last one outside ``|err| <= band``; t[0] when
+    none is outside, None when the last one is."""
+    inside = [bool(abs(x) <= band) for x in err]  # NaN: outside
+    if not inside[-1]:
+        return None
+    k = len(inside) - 1
+    while k > 0 and inside[k - 1]:
+        k -= 1
+    return float(t[k])
+
 
 def test_starts_are_log_uniform_within_their_bounds():
     st = sample_starts(4000, 7, SAMPLING, X_R0)
