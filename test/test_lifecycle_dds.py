@@ -340,12 +340,14 @@ def test_achieved_wrench_feeds_the_anti_windup(tmp_path: Path) -> None:
                                            COMMAND_QOS)
         path_pub.publish(path_msg)
         sent: dict[str, np.ndarray] = {}
-        for name, feedback in feedbacks.items():
+        for run, (name, feedback) in enumerate(feedbacks.items()):
             assert feed.set("configure") == "inactive"  # a fresh law each time
             assert feed.set("activate") == "active"
-            p.spin_until(lambda: odom_pub.get_subscription_count() == 1
+            # the latched path taken in again (cleanup forgot it), the inputs matched
+            p.spin_until(lambda run=run: odom_pub.get_subscription_count() == 1
                          and achieved.get_subscription_count() == 1
-                         and "reference path" in ctl.text(), 30, "the inputs", [ctl])
+                         and int(feed.values().get("paths", 0)) == run + 1, 30,
+                         "the path and the inputs", [ctl])
             first = len(cmds)
             for k, msg in enumerate(states):
                 odom_pub.publish(msg)
@@ -353,9 +355,11 @@ def test_achieved_wrench_feeds_the_anti_windup(tmp_path: Path) -> None:
                 tau = tau_from_wrench(cmds[-1])  # body FRD
                 achieved.publish(wrench_stamped_from_tau(feedback(tau), _stamp(msg)))
             sent[name] = np.array([tau_from_wrench(w) for w in cmds[first:]])
-            p.spin_until(lambda: int(feed.values().get("achieved_wrenches", 0)) >= steps, 30,
+            p.spin_until(lambda run=run: int(feed.values().get("achieved_wrenches", 0))
+                         == (run + 1) * steps, 30,
                          "every achieved wrench counted", [ctl])
             assert int(feed.values()["achieved_timeouts"]) == 0
+            assert int(feed.values()["fallback_steps"]) == 0  # every command is the law's
             if name == "half":
                 bad = wrench_stamped_from_tau(np.zeros(3), t0)
                 bad.wrench.force.x = float("nan")

@@ -318,7 +318,10 @@ def test_an_absurd_command_is_clipped_counted_and_resets_the_law(tmp_path: Path)
             return b""
 
         taus = [answer(k, far) for k in range(6)]
-        p.spin_until(lambda: _counter(diags, "absurd_resets") >= 1, 30, "absurd resets", [ctl])
+        # (from rest the law's first step commands nothing, its second 2e9 N: every second
+        # far step is absurd, the 6th too) the report of the 6th step, not an older one
+        p.spin_until(lambda: _counter(diags, "steps") >= 6, 30, "six steps reported", [ctl])
+        assert _counter(diags, "absurd_resets") == 3
         assert level() == DiagnosticStatus.ERROR
         assert all(np.all(np.abs(t) <= bound) for t in taus), taus
         assert any(np.array_equal(np.abs(t), bound) for t in taus), taus  # clipped, not zeroed

@@ -56,14 +56,19 @@ def test_the_node_reports_the_tuned_gains(tuned_file, tmp_path: Path) -> None:
     assert [v.double_value for v in values[1:]] == list(TUNED.values())
 
 
-def test_the_tuned_stack_tracks_over_dds_as_offline(tuned_file, tmp_path: Path) -> None:
+@pytest.mark.parametrize(("executor", "domain"), [("events", 72), ("single_threaded", 99)])
+def test_the_tuned_stack_tracks_over_dds_as_offline(tuned_file, tmp_path: Path, monkeypatch,
+                                                    executor: str, domain: int) -> None:
+    """Also with every node on rclpy's SingleThreadedExecutor (``USV_EXECUTOR``): the same
+    numbers."""
+    monkeypatch.setenv("USV_EXECUTOR", executor)  # the node processes inherit it
     sc = load_scenario(tuned_file)
     exp = dataclasses.replace(sc.experiment, duration_s=DURATION,
                               reference_pipeline=ReferencePipeline.PATH)
     sc = dataclasses.replace(sc, experiment=exp)
     assert sc.controllers == ("afntsmc",)  # usv experiment tuned.yaml runs the tuned law
-    info = lockstep_run(tuned_file, sc, "afntsmc", tmp_path / "bag", tmp_path / "logs", 72,
-                        DemoSettings(), progress=None)
+    info = lockstep_run(tuned_file, sc, "afntsmc", tmp_path / "bag", tmp_path / "logs",
+                        domain, DemoSettings(), progress=None)
     assert set(info["exit_codes"].values()) == {0}
     dds = runlog_from_bag(tmp_path / "bag", "afntsmc")
     (run,) = plan_runs(sc)
@@ -76,3 +81,16 @@ def test_the_tuned_stack_tracks_over_dds_as_offline(tuned_file, tmp_path: Path) 
     assert e[0] > 0.1 and e[-1] < 0.02
     assert compute_metrics(dds)["peak_error_after_settling"] == \
         compute_metrics(offline)["peak_error_after_settling"]
+
+
+def test_an_unknown_executor_stops_the_node_in_one_line(tmp_path: Path) -> None:
+    import subprocess
+
+    env = ros_env(71, tmp_path) | {"USV_EXECUTOR": "multi"}
+    proc = subprocess.run(node_command(CONTROLLER, params_file=None), cwd=REPO, env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    lines = [x for x in proc.stderr.splitlines() if x.startswith("error:")]
+    assert len(lines) == 1 and "USV_EXECUTOR='multi'" in lines[0] and "single_threaded" in \
+        lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
