@@ -35,10 +35,14 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "test"))
-from rostest import diagnostics_values, node_command, probe, processes, ros_env  # noqa: E402
+from path_publisher import (  # noqa: E402
+    intake_odometry,
+    set_stamp,
+    stamp_ns,
+    start_intake_stack,
+)
+from rostest import diagnostics_values, probe, processes, ros_env  # noqa: E402
 
-CONTROLLER = "usv_control.nodes.controller"
-REALTIME = REPO / "config" / "realtime.yaml"
 PERIOD = 0.01          # odometry and control period [s] (config/realtime.yaml)
 T0 = 100.0             # odometry time [s] at the probe's time origin
 SEGMENT = 1.0          # length [s] of one A or B segment
@@ -48,20 +52,6 @@ SHARE_MARGIN = 0.05    # share answered: at most 5 percentage points less with p
 GAP_MARGIN = 3 * PERIOD  # longest gaps but one: at most 3 control periods longer with paths
 LONE_GAP_MARGIN = 10 * PERIOD  # the longest gap: at most 10 periods longer
 PAUSE = 0.6            # odometry pause [s] at the end, to see it in max_step_gap_ms
-
-
-def _odometry():
-    from usv_msgs_py.odometry import odometry_from_state
-
-    return odometry_from_state(np.array([0.1, 0.1, 0.0]), np.zeros(3), T0)
-
-
-def _set_stamp(msg, ns: int) -> None:
-    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
-
-
-def _ns(stamp) -> int:
-    return stamp.sec * 1_000_000_000 + stamp.nanosec
 
 
 def _phase_stats(sent: list[tuple[int, str]], answered: set[int]) -> dict[str, dict]:
@@ -105,37 +95,18 @@ def _check_phase_stats() -> None:
 
 def run(tmp_path: Path, poses: int, rate_hz: float, domain: int) -> dict:
     """One A/B run: the statistics of both conditions and the controller's counts."""
-    from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import WrenchStamped
-    from nav_msgs.msg import Odometry
-
-    from usv_msgs_py.qos import ANALYSIS_QOS, DIAGNOSTICS_QOS, ODOMETRY_PUBLISHER_QOS
-
     env = ros_env(domain, tmp_path)
     with processes(env, tmp_path) as start, probe(env) as p:
-        ctl = start("controller", node_command(CONTROLLER, "-p", "diagnostics_period_s:=0.5",
-                                               params_file=REALTIME))
-        commands = p.record(WrenchStamped, "controller/command", ANALYSIS_QOS)
-        diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        odom_pub = p.node.create_publisher(Odometry, "odom", ODOMETRY_PUBLISHER_QOS)
-        p.spin_until(lambda: odom_pub.get_subscription_count() > 0
-                     and len(p.node.get_publishers_info_by_topic("/controller/command")) > 0,
-                     30, "the controller", [ctl])
-
-        go = tmp_path / "go.json"
-        helper = start("path_publisher", [
-            sys.executable, str(REPO / "test" / "path_publisher.py"), str(poses), str(T0),
-            str(go)])
-        p.spin_until(lambda: "ready" in helper.text(), 120, "the path publisher", [helper])
-        assert f"ready {poses} poses" in helper.text(), helper.text()
+        ctl, helper, commands, diags, odom_pub, go = start_intake_stack(
+            p, start, tmp_path, poses, T0, 0.5)
 
         # warm-up: odometry until the controller answers (it has the first path)
-        msg = _odometry()
+        msg = intake_odometry(T0)
         m_ref = time.monotonic()  # odometry time T0 + (monotonic - m_ref)
 
         def send() -> int:
             ns = round((T0 + time.monotonic() - m_ref) * 1e9)
-            _set_stamp(msg, ns)
+            set_stamp(msg, ns)
             odom_pub.publish(msg)
             return ns
 
@@ -181,7 +152,7 @@ def run(tmp_path: Path, poses: int, rate_hz: float, domain: int) -> dict:
         p.spin_until(lambda: len(diags) >= n_diags + 3, 30, "diagnostics after the pause",
                      [ctl])
         p.spin_for(0.3)  # the last commands in flight
-        answered = {_ns(c.header.stamp) for c in commands}
+        answered = {stamp_ns(c.header.stamp) for c in commands}
         values = diagnostics_values(diags, "usv_controller")
         assert ctl.proc.poll() is None, ctl.text()[-2000:]
     helper_text = helper.text()
