@@ -628,9 +628,10 @@ def test_quick_study_on_a_dask_local_cluster_gives_the_local_numbers(quick_local
 
 def test_unreachable_scheduler_fails_in_one_line(tmp_path):
     pytest.importorskip("distributed")
+    # (the connect timeout shortened from its 10 s: the refusal is tested, not the wait)
     proc = subprocess.run([sys.executable, "-m", "usv_control.apps.cli", "study", "fixed-time",
                            str(STUDY), "--quick", "--out", str(tmp_path), "--scheduler",
-                           "tcp://127.0.0.1:9"], capture_output=True, text=True, cwd=ROOT,
-                          timeout=120)
+                           "tcp://127.0.0.1:9", "--connect-timeout", "1"], capture_output=True,
+                          text=True, cwd=ROOT, timeout=120)
     assert proc.returncode == 1
     assert proc.stderr.strip().splitlines()[-1].startswith("usv: error: cannot reach the Dask")

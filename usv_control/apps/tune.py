@@ -37,6 +37,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run the starts on this Dask distributed scheduler (extra "
                         "study-dask) instead of local processes")
+    parser.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                        help="seconds to reach the --scheduler before giving up (default 10)")
     parser.add_argument("--workers", type=int, default=None,
                         help="local worker processes (default: one per core; 1 = this process)")
     parser.add_argument("--no-plots", action="store_true", help="no figures")
@@ -130,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     storage = args.storage or f"sqlite:///{(out / 'study.db').resolve()}"
     stream = sys.stderr
-    with make_executor(args.scheduler, args.workers) as executor:
+    with make_executor(args.scheduler, args.workers, args.connect_timeout) as executor:
         def run_units(fn, items):
             return executor.run(fn, items)
 

@@ -75,7 +75,7 @@ def run_units(args: argparse.Namespace, fn: Callable[[Any], Any], units: Sequenc
     from usv_control.apps.study.executors import make_executor
 
     order = sorted(range(len(units)), key=lambda i: (-costs[i], i))
-    with make_executor(args.scheduler, args.workers) as executor:
+    with make_executor(args.scheduler, args.workers, args.connect_timeout) as executor:
         print(f"{headline} on {executor.name}", file=sys.stderr, flush=True)
         results = executor.run(fn, units, Progress(units, costs, describe), order)
         return results, executor.name, executor.workers
@@ -92,6 +92,8 @@ def common_arguments(parser: argparse.ArgumentParser, default_out: str) -> None:
     parser.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
                         help="run the work units on this Dask distributed scheduler "
                         "(extra study-dask) instead of local processes")
+    parser.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                        help="seconds to reach the --scheduler before giving up (default 10)")
     parser.add_argument("--workers", type=int, default=None,
                         help="local worker processes (default: one per core; 1 = in this "
                         "process)")

@@ -174,14 +174,17 @@ class DaskExecutor(Executor):
         self._client.close()
 
 
-def make_executor(scheduler: str | None = None, workers: int | None = None) -> Executor:
+def make_executor(scheduler: str | None = None, workers: int | None = None,
+                  connect_timeout_s: float = 10.0) -> Executor:
     """The executor of the command line.
 
-    Dask at ``scheduler`` if given, else local processes (``workers`` of them, default one per
-    core), inline for ``workers == 1``.
+    Dask at ``scheduler`` if given (reached within ``connect_timeout_s``), else local
+    processes (``workers`` of them, default one per core), inline for ``workers == 1``.
     """
     if scheduler:
-        return DaskExecutor(scheduler)
+        if not connect_timeout_s > 0.0:
+            raise ValueError(f"--connect-timeout must be > 0 s, got {connect_timeout_s:g}")
+        return DaskExecutor(scheduler, connect_timeout_s)
     if workers is not None and workers < 1:
         raise ValueError(f"--workers must be >= 1, got {workers}")
     if workers == 1:
