@@ -268,42 +268,25 @@ def test_quick_study_end_to_end(tmp_path):
 
 
 def test_nominal_point_over_dds_reproduces_the_offline_numbers(tmp_path):
-    """The real nodes in real time (simulator with its sensor, observer, controller at 50 Hz)
-    give the offline nominal run's settling time and steady RMSE within the tolerances."""
+    """The real nodes (simulator with its sensor, observer, controller at 50 Hz) in lockstep on
+    simulated time give the offline nominal run's numbers: the same settling time to one
+    control period (measured: equal, 1.98 s) and steady RMSE within 1 % (measured: 8 digits
+    alike), whatever the machine's load; the study's own check (25 %, a factor 2) holds."""
     pytest.importorskip("rclpy")
     from rostest import ros_env
 
-    from usv_control.apps.study.sensing_dds import KEPT_PACE
-
-    # The comparison's premise is real time. A run that missed the tolerances while the
-    # machine could not keep real time (the simulator's own pace, logged) is measured again,
-    # up to three times; a miss at real-time pace fails. When no attempt kept the pace the
-    # premise never held: the test reports that as a skip with the paces, not as a pass.
-    paces = []
-    for attempt in ("first", "second", "third"):
-        base = tmp_path / attempt
-        base.mkdir()
-        proc = _run_quick(base, "--dds", "rbf_ftfosmc", "--domain", "7", "--no-plots",
-                          env=ros_env(7, base))
-        results = json.loads((base / "out" / "results.json").read_text())
-        dds = results["dds"]
-        pace = dds.get("metrics", {}).get("real_time_factor")
-        paces.append(pace)
-        if proc.returncode == 0 or pace is None or pace >= KEPT_PACE:
-            break
-    else:
-        pytest.skip(f"the machine kept no real time in three runs (simulated time at "
-                    f"{', '.join(f'{p:.2f}' for p in paces)} x the wall clock): the "
-                    "real-time comparison could not be made")
-    tmp_path = base
+    proc = _run_quick(tmp_path, "--dds", "rbf_ftfosmc", "--domain", "7", "--no-plots",
+                      env=ros_env(7, tmp_path))
+    results = json.loads((tmp_path / "out" / "results.json").read_text())
+    dds = results["dds"]
     assert proc.returncode == 0, "\n".join(dds["lines"]) + proc.stderr[-2000:]
     offline = results["summary"]["nominal"]["rbf_ftfosmc"]["median"]
-    assert dds["ok"]
-    assert dds["metrics"]["settling_time_s"] == pytest.approx(offline["settling_time_s"],
-                                                              rel=0.25)
-    assert dds["metrics"]["rows"] >= 200  # of 400: 4 s of ground truth at 100 Hz
+    got = dds["metrics"]
+    assert dds["ok"] and got["lockstep"]
+    assert got["settling_time_s"] == pytest.approx(offline["settling_time_s"], abs=0.021)
+    assert got["rmse_position_m"] == pytest.approx(offline["rmse_position_m"], rel=1e-2)
+    assert got["rows"] >= 200  # of 201: 4 s of ground truth at 50 Hz
     assert "## The nominal point over DDS" in (tmp_path / "out" / "report.md").read_text()
-
 
 
 def test_reaching_filter_calms_the_noisy_command_and_keeps_the_settling(paper):

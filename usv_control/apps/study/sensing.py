@@ -27,10 +27,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dds", metavar="CONTROLLER", nargs="?", const="rbf_ftfosmc",
                         default=None,
                         help="also run the nominal point of CONTROLLER (default rbf_ftfosmc) "
-                        "over DDS in real time (takes the run's duration in wall time)")
+                        "through the nodes over DDS, lockstep on simulated time")
+    parser.add_argument("--dds-realtime", action="store_true",
+                        help="run the DDS point in real time instead (it takes its duration "
+                        "in wall time, and a loaded machine changes its numbers)")
     parser.add_argument("--dds-duration", type=float, default=None, metavar="S",
-                        help="simulated (= wall) time of the DDS run [s] (default: the "
-                        "study's duration)")
+                        help="simulated time of the DDS run [s] (default: the study's "
+                        "duration)")
     parser.add_argument("--domain", type=int, default=None,
                         help="ROS_DOMAIN_ID of the DDS run (default $ROS_DOMAIN_ID or 42)")
 
@@ -83,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
 
         dds = run_nominal_over_dds(spec, args.scenario, args.dds, out / "dds",
                                    summary.get("nominal", {}).get(args.dds),
-                                   duration_s=args.dds_duration, domain=args.domain)
+                                   duration_s=args.dds_duration, domain=args.domain,
+                                   lockstep=not args.dds_realtime)
     (out / "results.json").write_text(json.dumps(to_jsonable(
         {"summary": summary, "verdicts": verdict, "levels": spec.levels,
          "conditions": {c.key: {"factor": c.factor, "level": c.level, "rate_hz": c.rate_hz,

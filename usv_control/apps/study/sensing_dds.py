@@ -1,5 +1,12 @@
-"""The sensing study's nominal point through the real nodes over DDS, in real time.
+"""The sensing study's nominal point through the real nodes over DDS, lockstep or real time.
 
+Lockstep (the default): ``usv_simulator`` steps one control period per command with its sensor
+model on (the nominal settings and the study's first seed), publishing what the sensor has
+available, the exact state and ``/clock``; ``usv_observer`` (``publish_on: clock``) fuses the
+measurements and publishes its estimate at each step; ``usv_controller`` steps on it (``trigger:
+odometry``). The loop runs on simulated time alone, as fast as the machine allows, whatever its
+load (every wall-clock timeout is long; the recorder holds the simulator back when it falls
+behind), so the numbers are the same on any machine. Real time (``lockstep=False``):
 ``usv_simulator`` (realtime, its sensor model on with the nominal settings and the study's first
 seed, owning ``/clock``), ``usv_observer`` and ``usv_controller`` (at the nominal rate, stepping
 on the observer's ``odom``) and ``usv_trajectory`` run as processes on their own domain with
@@ -32,7 +39,13 @@ import yaml
 
 from usv_control.analysis.metrics import compute_metrics
 from usv_control.analysis.sensing_study import SensingSpec
-from usv_control.apps.bringup import NodeSpec, ProcessGroup, ros_environment, wait_for
+from usv_control.apps.bringup import (
+    LOCKSTEP_WATCHDOG_S,
+    NodeSpec,
+    ProcessGroup,
+    ros_environment,
+    wait_for,
+)
 
 __all__ = ["TOLERANCES", "run_nominal_over_dds"]
 
@@ -44,6 +57,10 @@ TOLERANCES = {"settling_relative": 0.25, "settling_absolute_s": 0.1, "rmse_facto
 SIM_TICK_HZ = 200.0
 #: Ground truth decimation of the ticks (100 Hz).
 TRUTH_DECIMATION = 2
+#: Topics the recorder counts for the lockstep simulator's backpressure (one message a step).
+LOCKSTEP_STEP_TOPICS = ("ground_truth/odom", "odom", "cmd_wrench")
+#: Steps the lockstep simulator may run ahead of the recorder.
+RECORDER_LAG = 200
 #: Below this real-time factor (simulated over wall time, from the simulator's final log line)
 #: the run is reported as having fallen behind real time.
 KEPT_PACE = 0.95
@@ -58,7 +75,7 @@ def _sensor_parameters(sensor) -> dict[str, Any]:
 
 
 def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
-                    duration_s: float) -> dict:
+                    duration_s: float, lockstep: bool = True) -> dict:
     """The parameter file of the DDS run: the study file's node sections, adapted."""
     doc = yaml.safe_load(Path(scenario_file).read_text())
     nominal = spec.condition("nominal")
@@ -87,6 +104,18 @@ def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
                 "use_sim_time": True})
     if not nominal.observer:
         raise ValueError("the DDS point needs the nominal condition with the observer on")
+    if lockstep:
+        sim.update({"mode": "lockstep", "odom_rate_hz": float(rate), "publish_clock": True,
+                    "ground_truth_decimation": 1, "watchdog_s": LOCKSTEP_WATCHDOG_S,
+                    # the recorder on the measurements and the truth, the observer on the
+                    # measurements before the first state; until the first measurement comes
+                    # out nothing can answer: the simulator runs up to it
+                    "min_odom_subscribers": 1, "min_ground_truth_subscribers": 1,
+                    "min_measurement_subscribers": 2, "run_up_to_measurement": True,
+                    "max_recorder_lag": RECORDER_LAG})
+        for key in ("min_command_publishers", "max_catch_up_periods"):
+            sim.pop(key, None)
+        obs.update({"publish_on": "clock"})
     traj = section("usv_trajectory")
     traj.update({"start_at_now": False, "start_time_s": 0.0, "use_sim_time": True,
                  "horizon_s": max(float(traj.get("horizon_s", 70.0)), duration_s + 5.0)})
@@ -94,7 +123,8 @@ def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
             "usv_controller": {"ros__parameters": ctrl},
             "usv_observer": {"ros__parameters": obs},
             "usv_trajectory": {"ros__parameters": traj},
-            "usv_recorder": {"ros__parameters": {"use_sim_time": True}}}
+            "usv_recorder": {"ros__parameters": {"use_sim_time": True, **(
+                {"progress_topics": list(LOCKSTEP_STEP_TOPICS)} if lockstep else {})}}}
 
 
 def _pace(log_path: Path) -> float | None:
@@ -113,7 +143,7 @@ def _pace(log_path: Path) -> float | None:
 
 def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controller: str,
                          out_dir: Path, offline: dict | None, duration_s: float | None = None,
-                         domain: int | None = None) -> dict:
+                         domain: int | None = None, lockstep: bool = True) -> dict:
     """Run the nominal point of ``controller`` over DDS and compare it with ``offline``.
 
     Args:
@@ -124,6 +154,7 @@ def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controlle
         offline: The study summary entry of (nominal, controller), or None.
         duration_s: Simulated (and wall) time [s]; default the study's duration.
         domain: ``ROS_DOMAIN_ID`` (default ``$ROS_DOMAIN_ID`` or 42).
+        lockstep: Step the loop on simulated time (default) rather than in real time.
 
     Returns:
         ``{"ok", "metrics", "offline", "lines", "bag", "wall_time_s"}``; ``ok`` is whether
@@ -136,7 +167,8 @@ def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controlle
     out_dir.mkdir(parents=True, exist_ok=True)
     params = out_dir / "params.yaml"
     params.write_text(yaml.safe_dump(params_document(Path(scenario_file), spec, controller,
-                                                     duration)))
+                                                     duration, lockstep)))
+    how = "lockstep on simulated time" if lockstep else "in real time"
     bag = out_dir / "bag"
     if bag.exists():
         import shutil
@@ -146,12 +178,14 @@ def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controlle
         domain = int(os.environ.get("ROS_DOMAIN_ID", "42"))
     env = ros_environment(domain, localhost=True, log_dir=out_dir / "logs" / "ros")
     say = print if sys.stderr is None else (lambda m: print(m, file=sys.stderr, flush=True))
-    say(f"DDS nominal point: {controller}, {duration:g} s in real time on ROS_DOMAIN_ID "
+    say(f"DDS nominal point: {controller}, {duration:g} s {how} on ROS_DOMAIN_ID "
         f"{domain} (localhost only), bag {bag}")
     wall0 = time.perf_counter()
     try:
         with ProcessGroup(env, out_dir / "logs") as group:
             group.start(NodeSpec("usv_recorder", params, {"output": str(bag)}))
+            wait_for(lambda: any(bag.glob("*.mcap")), 30.0, "the recorder to open the bag",
+                     group)
             for node in ("usv_trajectory", "usv_observer", "usv_controller"):
                 group.start(NodeSpec(node, params))
             arm = subprocess.run([sys.executable, "-m", "usv_control.apps.lifecycle", "set",
@@ -179,7 +213,7 @@ def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controlle
            "tau_total_variation_per_s": tv, "rows": len(log)}
     lines = [f"`{controller}` at the nominal point through the nodes (simulator with its "
              f"sensor, usv_observer, usv_controller at {spec.condition('nominal').rate_hz:g} "
-             f"Hz) over DDS in real time, {duration:g} s, sensor seed {spec.seeds[0]}, scored "
+             f"Hz) over DDS {how}, {duration:g} s, sensor seed {spec.seeds[0]}, scored "
              "on `ground_truth/odom` from the bag:", "",
              "| | settling [s] | steady RMSE [m] | TV of tau [N/s] |", "|---|---|---|---|"]
 
@@ -213,16 +247,19 @@ def run_nominal_over_dds(spec: SensingSpec, scenario_file: str | Path, controlle
                                                             if bad else ""))]
     else:
         lines += ["", "No offline run of the same duration to compare with."]
-    expected = int(duration * SIM_TICK_HZ / TRUTH_DECIMATION)
+    expected = (int(round(duration * spec.condition("nominal").rate_hz)) + 1 if lockstep
+                else int(duration * SIM_TICK_HZ / TRUTH_DECIMATION))
     pace = _pace(out_dir / "logs" / "usv_simulator.log")
     got["real_time_factor"] = pace
-    if pace is not None and pace < KEPT_PACE:
+    got["lockstep"] = lockstep
+    if pace is not None and pace < KEPT_PACE and not lockstep:
         lines.append(f"The machine could not keep real time: simulated time ran at {pace:.2f}x "
                      "the wall clock (the simulator lets it slip rather than integrate late "
                      "periods under one command; every node runs on its /clock).")
     lines.append(f"Wall time of the DDS run {wall:.1f} s; the simulator at "
                  f"{'?' if pace is None else f'{pace:.3f}'}x real time; {len(log)} "
-                 f"ground-truth rows of {expected} ticks' worth (a late tick publishes one "
-                 "state for the periods it catches up).")
+                 f"ground-truth rows of {expected} "
+                 + ("steps." if lockstep else "ticks' worth (a late tick publishes one state "
+                    "for the periods it catches up)."))
     return {"ok": ok, "metrics": got, "offline": None if offline is None else
             offline["median"], "lines": lines, "bag": str(bag), "wall_time_s": wall}
