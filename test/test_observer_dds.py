@@ -156,8 +156,11 @@ def test_pose_only_simulator_observer_controller_track(tmp_path: Path) -> None:
         p.spin_until(lambda: min(last(truth), last(estimates)) >= DURATION - 1e-6
                      and len(commands) >= len(_unique(estimates)), 30,
                      "the last state, estimate and command", nodes)
-        p.spin_until(lambda: int(diagnostics_values(diags, "usv_observer").get(
-            "published", 0)) >= len(estimates), 30, "the observer's final report", nodes)
+        def reported() -> int:  # estimates (re-published ones too) in the newest report
+            d = diagnostics_values(diags, "usv_observer")
+            return int(d.get("published", 0)) + int(d.get("republished", 0))
+        p.spin_until(lambda: reported() >= len(estimates), 30, "the observer's final report",
+                     nodes)
         obs_diag = diagnostics_values(diags, "usv_observer")
     assert "Traceback" not in "".join(n.text() for n in [*nodes, sim])
     # lockstep: one state per 10 ms step, each answered by one estimate and one command (a
@@ -201,40 +204,58 @@ def test_noisy_odometry_mode_feeds_the_observer_on_a_remapped_topic(tmp_path: Pa
     """Odometry mode: noisy odom at the sensor rate with its covariance, fused as odometry.
 
     The simulator's noisy ``odom`` is remapped to ``odom_measured``, the observer's input with
-    ``input: odometry``, so the observer's ``odom`` is the only one.
+    ``input: odometry``, so the observer's ``odom`` is the only one. Lockstep on simulated
+    time: the probe answers each exact state with a zero command (the hull coasts, turning),
+    the observer publishes at each ``/clock`` time; 4 s of simulated time.
     """
     from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import Wrench
     from nav_msgs.msg import Odometry
 
-    from usv_msgs_py.qos import ANALYSIS_QOS, DIAGNOSTICS_QOS
+    from usv_msgs_py.qos import ANALYSIS_QOS, COMMAND_QOS, DIAGNOSTICS_QOS, publisher_profile
 
     env = ros_env(83, tmp_path)
     sim_args = ["-r", "odom:=odom_measured", "-p", "initial_velocity:=[0.3, 0.0, 0.1]",
+                "-p", "mode:=lockstep", "-p", "stop_after_s:=4.0", "-p", "watchdog_s:=30.0",
+                "-p", "progress_period_s:=0.0",
+                # this probe on the exact state, the observer and this probe on odom_measured
+                "-p", "min_odom_subscribers:=1", "-p", "min_measurement_subscribers:=2",
                 "-p", "sensor.enabled:=true", "-p", "sensor.mode:=odometry",
                 "-p", "sensor.rate_hz:=20.0", "-p", "sensor.position_sigma_m:=0.01",
                 "-p", "sensor.heading_sigma_rad:=0.01", "-p", "sensor.velocity_sigma_mps:=0.02",
                 "-p", "sensor.yaw_rate_sigma_radps:=0.03", "-p", "sensor.latency_s:=0.02"]
     with processes(env, tmp_path) as start, probe(env) as p:
         measured = p.record(Odometry, "odom_measured", ANALYSIS_QOS)
-        truth = p.record(Odometry, "ground_truth/odom", ANALYSIS_QOS)
         estimates = p.record(Odometry, "odom", ANALYSIS_QOS)
         diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        nodes = [start("observer", node_command(OBSERVER, "-p", "input:=odometry", "-p",
-                                                "diagnostics_period_s:=0.1", params_file=None)),
-                 start("simulator", node_command(SIMULATOR, *sim_args, params_file=None))]
-        def judged() -> int:
-            """Estimates from 1 s after the first one on, inside the recorded truth."""
-            if not estimates or not truth:
-                return 0
-            lo = max(_stamp(estimates[0]) + 1.0, _stamp(truth[0]))
-            return sum(lo <= _stamp(m) <= _stamp(truth[-1]) for m in estimates[-300:])
+        command = p.node.create_publisher(Wrench, "cmd_wrench", publisher_profile(COMMAND_QOS))
+        truth: list = []
 
-        p.spin_until(lambda: len(measured) >= 60 and judged() >= 100 and int(
-            diagnostics_values(diags, "usv_observer").get("accepted", 0)) >= 40, 60,
-            "2 s of noisy odometry fused", nodes)
+        def answer(msg) -> None:  # the commander of the lockstep loop: zero thrust, to
+            command.publish(Wrench())  # every state (a re-published one too: all alike)
+            truth.append(msg)
+        p.node.create_subscription(Odometry, "ground_truth/odom", answer, ANALYSIS_QOS)
+        observer = start("observer", node_command(
+            OBSERVER, "-p", "input:=odometry", "-p", "publish_on:=clock", "-p",
+            "diagnostics_period_s:=0.1", params_file=None))
+        p.spin_until(lambda: p.node.count_subscribers("odom_measured") >= 2
+                     and command.get_subscription_count() >= 1, 60, "the observer", [observer])
+        sim = start("simulator", node_command(SIMULATOR, *sim_args, params_file=None))
+        nodes = [observer, sim]
+        p.spin_until(lambda: len(measured) >= 5, 60, "the first measurements", nodes)
         assert p.node.count_publishers("odom") == 1
+        p.spin_until(lambda: sim.proc.poll() is not None, 120, "4 s of simulated time",
+                     [observer])
+        assert sim.proc.returncode == 0, sim.text()[-2000:]
+        p.spin_until(lambda: truth and _stamp(truth[-1]) >= 4.0 - 1e-9 and estimates
+                     and _stamp(estimates[-1]) >= 4.0 - 1e-9, 30, "the last state", nodes[:1])
+        n_est = len(estimates)
+        p.spin_until(lambda: int(diagnostics_values(diags, "usv_observer").get(
+            "published", 0)) >= n_est, 30, "the observer's last report", nodes[:1])
+        assert int(diagnostics_values(diags, "usv_observer")["republished"]) == 0
         values = diagnostics_values(diags, "usv_observer")
     assert sum(int(v) for k, v in values.items() if k.startswith("rejected_")) == 0
+    assert int(values["accepted"]) == len(measured)  # every measurement fused
     dt = np.diff([_stamp(m) for m in measured])
     assert np.allclose(dt, 0.05, atol=2e-6)  # 20 Hz on the simulated time grid
     m = measured[-1]
@@ -242,10 +263,12 @@ def test_noisy_odometry_mode_feeds_the_observer_on_a_remapped_topic(tmp_path: Pa
         pytest.approx(1e-4)
     assert m.twist.covariance[0] == pytest.approx(4e-4) and m.twist.covariance[35] == \
         pytest.approx(9e-4)
+    truth, estimates = _unique(truth), _unique(estimates)
     t_true, xy_true = _planar(truth)
     t_est, xy_est = _planar(estimates)
+    np.testing.assert_allclose(np.diff(t_est), 0.01, atol=1e-9)  # one estimate per step
     inside = (t_est >= t_est[0] + 1.0) & (t_est >= t_true[0]) & (t_est <= t_true[-1])
-    assert inside.sum() >= 100
+    assert inside.sum() >= 250
     err = np.hypot(xy_est[inside, 0] - np.interp(t_est[inside], t_true, xy_true[:, 0]),
                    xy_est[inside, 1] - np.interp(t_est[inside], t_true, xy_true[:, 1]))
     assert err.max() < 0.02  # 2 sigma of one measurement (the filter averages: about 0.5)

@@ -10,9 +10,10 @@ from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-__all__ = ["ANALYSIS_QOS", "CLOCK_QOS", "COMMAND_PUBLISHER_QOS", "COMMAND_QOS",
-           "DIAGNOSTICS_QOS", "FAULTS_QOS", "MEASUREMENT_QOS", "ODOMETRY_PUBLISHER_QOS",
-           "ODOMETRY_QOS", "PATH_QOS", "STREAM_HISTORY_DEPTH", "publisher_profile"]
+__all__ = ["ANALYSIS_QOS", "CLOCK_QOS", "CLOCK_TICK_QOS", "COMMAND_PUBLISHER_QOS",
+           "COMMAND_QOS", "DIAGNOSTICS_QOS", "FAULTS_QOS", "MEASUREMENT_QOS",
+           "ODOMETRY_PUBLISHER_QOS", "ODOMETRY_QOS", "PATH_QOS", "STREAM_HISTORY_DEPTH",
+           "publisher_profile"]
 
 # Odometry (plant -> controller): small, frequent, latest wins. Keep-last 1 so that a
 # subscriber that stalls resumes on the newest state instead of working through a queue of
@@ -81,6 +82,16 @@ DIAGNOSTICS_QOS = QoSProfile(
 CLOCK_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=1,
+    reliability=ReliabilityPolicy.BEST_EFFORT,
+    durability=DurabilityPolicy.VOLATILE,
+)
+
+#: ``/clock`` read as a sequence of ticks (``usv_observer`` with ``publish_on: clock``): every
+#: time matters, so the reader keeps 100 where :data:`CLOCK_QOS` keeps the latest (a reader
+#: slower than a lockstep loop would otherwise miss steps); best effort matches any writer.
+CLOCK_TICK_QOS = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
     reliability=ReliabilityPolicy.BEST_EFFORT,
     durability=DurabilityPolicy.VOLATILE,
 )

@@ -70,7 +70,7 @@ from usv_msgs_py.odometry import covariances_from_odometry, odometry_from_state,
 from usv_msgs_py.pose_covariance import pose_from_pose_with_covariance
 from usv_msgs_py.qos import (
     ANALYSIS_QOS,
-    CLOCK_QOS,
+    CLOCK_TICK_QOS,
     COMMAND_QOS,
     DIAGNOSTICS_QOS,
     MEASUREMENT_QOS,
@@ -82,6 +82,9 @@ from usv_sim.parameters import parameter_set
 
 __all__ = ["ObserverNode", "main"]
 
+#: publish_on clock: an input stamped this far [s] beyond the newest /clock is not held for
+#: the clock to reach it (the filter refuses it as ``future``).
+_CLOCK_AHEAD_S = 1.0
 #: Topic of each WrenchStamped input.
 _STAMPED_WRENCH_TOPICS = {WrenchInput.CONTROLLER_COMMAND: "controller/command",
                           WrenchInput.APPLIED_WRENCH: "ground_truth/applied_wrench"}
@@ -122,7 +125,7 @@ class ObserverNode(Node):
         self._update_cost = 0.0
         #: publish_on clock: the newest /clock time [s] and the inputs waiting for the next
         self._clock_now = -math.inf
-        self._pending: list[Callable[[float], None]] = []
+        self._pending: list[tuple[float, Callable[[float], None]]] = []
         self._last_odom: Odometry | None = None
         self._odom_pub = self.create_publisher(Odometry, "odom", ODOMETRY_PUBLISHER_QOS)
         self._diag_pub = analysis_publisher(self, DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
@@ -144,7 +147,7 @@ class ObserverNode(Node):
         if cfg.publish_on is PublishOn.TIMER:
             self.create_timer(1.0 / cfg.publish_rate_hz, self._on_timer)
         elif cfg.publish_on is PublishOn.CLOCK:
-            self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_QOS)
+            self.create_subscription(Clock, "/clock", self._on_clock, CLOCK_TICK_QOS)
         self.create_timer(cfg.diagnostics_period_s, self._publish_diagnostics)
         when = {PublishOn.TIMER: f"at {cfg.publish_rate_hz:g} Hz",
                 PublishOn.MEASUREMENT: "after each measurement",
@@ -160,10 +163,17 @@ class ObserverNode(Node):
             return self._clock_now
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _take(self, fuse: Callable[[float], None]) -> None:
-        """Fuse an input now, or with ``publish_on: clock`` at the next /clock time."""
-        if self.config.publish_on is PublishOn.CLOCK:
-            self._pending.append(fuse)
+    def _take(self, stamp: float, fuse: Callable[[float], None]) -> None:
+        """Fuse an input stamped ``stamp`` now, or with ``publish_on: clock`` at a /clock.
+
+        With the clock: once /clock has reached its stamp (a reader behind the loop may hear
+        a step's measurement before that step's /clock). One stamped beyond
+        :data:`_CLOCK_AHEAD_S` of the newest /clock goes to the filter at once, which refuses
+        it as ``future``.
+        """
+        if self.config.publish_on is PublishOn.CLOCK and \
+                stamp <= self._clock_now + _CLOCK_AHEAD_S:
+            self._pending.append((stamp, fuse))
         else:
             fuse(self._now())
 
@@ -178,7 +188,7 @@ class ObserverNode(Node):
         def fuse(now: float) -> None:
             start = time.perf_counter()
             self._fused(self.observer.add_pose(stamp, eta, cov, now), start, now)
-        self._take(fuse)
+        self._take(stamp, fuse)
 
     def _on_odometry(self, msg: Odometry) -> None:
         cfg = self.config
@@ -194,7 +204,7 @@ class ObserverNode(Node):
             start = time.perf_counter()
             ok = self.observer.add_odometry(stamp, eta, pose_cov, nu, twist_cov, now)
             self._fused(ok, start, now)
-        self._take(fuse)
+        self._take(stamp, fuse)
 
     def _invalid(self, exc: InvalidMessage) -> None:
         self.counters["invalid_measurements"] += 1
@@ -229,7 +239,7 @@ class ObserverNode(Node):
         except InvalidMessage as exc:
             self._invalid_wrench(exc)
             return
-        self._take(lambda now: self._add_wrench(stamp, tau, now))
+        self._take(stamp, lambda now: self._add_wrench(stamp, tau, now))
 
     def _add_wrench(self, stamp: float, tau: np.ndarray, now: float) -> None:
         if self.observer.add_wrench(stamp, tau, now):
@@ -246,10 +256,11 @@ class ObserverNode(Node):
         t = msg.clock.sec + 1e-9 * msg.clock.nanosec
         repeat = t <= self._clock_now
         self._clock_now = max(self._clock_now, t)
-        pending, self._pending = self._pending, []
-        for fuse in pending:
+        due = [f for st, f in self._pending if st <= self._clock_now]
+        self._pending = [(st, f) for st, f in self._pending if st > self._clock_now]
+        for fuse in due:
             fuse(self._clock_now)
-        if (repeat and not pending and self._last_odom is not None
+        if (repeat and not due and self._last_odom is not None
                 and self._last_published == self._clock_now):
             # a lockstep simulator re-publishing the state it waits on: so is its estimate
             # (a consumer that missed it answers now, one that has it ignores the duplicate)
