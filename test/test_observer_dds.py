@@ -398,8 +398,9 @@ def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Pat
 
     The good poses are exact and at rest at ``(1, 2, 0.5)``; every bad one that carries numbers
     is 100 m away, so a leak into the filter would show in the published estimate, which must
-    stay finite and within 1 mm of the true pose. A late but valid pose (0.1 s old) is fused by
-    stamp (a replay), not rejected.
+    stay finite and within 1 mm of the true pose. A late but valid pose (stamped before the
+    newest fused one) is fused by stamp (a replay), not rejected. Each input is sent once the
+    observer reported the one before handled: no pacing on the wall clock.
     """
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseWithCovarianceStamped, Wrench
@@ -439,15 +440,31 @@ def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Pat
         p.spin_until(lambda: pose_pub.get_subscription_count() > 0
                      and wrench_pub.get_subscription_count() > 0, 30, "the observer", [obs])
 
+        def handled() -> int:
+            """Inputs the observer has reported handling: fused, refused or rejected."""
+            values = diagnostics_values(diags, "usv_observer")
+            return sum(int(v) for k, v in values.items() if k == "accepted" or k.startswith(
+                ("rejected_", "invalid_")) and k != "rejected_wrench_non_finite")
+
+        def send(publisher, msg) -> None:
+            """Publish one input and wait until the observer reports it handled: its
+            best-effort queue of 10 never overflows, however slow this machine is."""
+            n = handled()
+            publisher.publish(msg)
+            p.spin_until(lambda: handled() > n, 30, "the input handled", [obs])
+
+        last_good = [0.0]
+
         def good(k: int = 1) -> None:
-            for _ in range(k):  # 20 Hz: the observer's best-effort queue of 10 spans 0.5 s
-                pose_pub.publish(_pose_msg(truth, _now(p)))
-                p.spin_for(0.05)
+            for _ in range(k):
+                last_good[0] = _now(p)
+                send(pose_pub, _pose_msg(truth, last_good[0]))
 
         def publish_good() -> None:
             pose_pub.publish(_pose_msg(truth, _now(p)))
 
         _stream(p, publish_good, lambda: len(odom) > 5, "the first estimates", [obs], 0.05)
+        p.spin_until(lambda: handled() > 0, 30, "the first report", [obs])
         nan_wrench = Wrench()
         nan_wrench.force.x = math.nan
         for _ in range(cycles):
@@ -455,10 +472,11 @@ def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Pat
                 msg = make(_now(p))
                 if kind == "nan_position":
                     msg.pose.pose.position.x = math.nan
-                pose_pub.publish(msg)
+                send(pose_pub, msg)
                 good(2)
-            pose_pub.publish(_pose_msg(truth, _now(p) - 0.1))  # late but valid
-            wrench_pub.publish(nan_wrench)
+            # late but valid: before the newest fused pose, within the retained history
+            send(pose_pub, _pose_msg(truth, last_good[0] - 0.05))
+            send(wrench_pub, nan_wrench)
             good(2)
 
         def counted() -> bool:
