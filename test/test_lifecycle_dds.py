@@ -378,3 +378,76 @@ def test_achieved_wrench_feeds_the_anti_windup(tmp_path: Path) -> None:
     # and the feedback mattered: the deficit moved the commands (a node that dropped it
     # would send the "met" commands both times)
     assert np.abs(sent["half"] - sent["met"]).max() > 1e-3
+
+
+def test_bringup_for_a_real_vessel_in_a_namespace(tmp_path: Path) -> None:
+    """``usv bringup --namespace /usv1 --no-simulator --no-activate``: the stack a real vessel
+    runs, every node under /usv1 and no simulator; the probe plays the vessel's driver on
+    /usv1/odom. ``usv lifecycle get`` says inactive, ``usv lifecycle list`` offers activate,
+    nothing is commanded until ``usv lifecycle set ... activate``, then commands come."""
+    from geometry_msgs.msg import Wrench
+    from nav_msgs.msg import Odometry
+
+    from usv_msgs_py.odometry import odometry_from_state
+    from usv_msgs_py.qos import COMMAND_QOS, ODOMETRY_PUBLISHER_QOS, publisher_profile
+
+    env = ros_env(98, tmp_path)
+    out = tmp_path / "bringup.txt"
+
+    def lifecycle(*args: str) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "usv_control.apps.cli", "lifecycle",
+                               *args], cwd=REPO, env=env, capture_output=True, text=True,
+                              timeout=120)
+    with out.open("w") as sink:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO),
+             "--domain", "98", "--namespace", "/usv1", "--no-simulator", "--no-activate",
+             "--log-dir", str(tmp_path / "logs")],
+            cwd=REPO, env=env, stdout=sink, stderr=subprocess.STDOUT)
+    try:
+        with probe(env) as p:
+            cmds = p.record(Wrench, "/usv1/cmd_wrench", publisher_profile(COMMAND_QOS))
+            odom_pub = p.node.create_publisher(Odometry, "/usv1/odom", ODOMETRY_PUBLISHER_QOS)
+            p.spin_until(lambda: "is configured and inactive" in out.read_text()
+                         or proc.poll() is not None, 120, "the stack configured")
+            assert proc.poll() is None, out.read_text()
+            nodes = {f"{ns.rstrip('/')}/{n}" for n, ns in
+                     p.node.get_node_names_and_namespaces()}
+            assert {"/usv1/usv_controller", "/usv1/usv_trajectory"} <= nodes, nodes
+            assert not any("usv_simulator" in n for n in nodes), nodes
+            assert not any(n.startswith("/usv_") for n in nodes), nodes  # all namespaced
+            got = lifecycle("get", "/usv1/usv_controller")
+            assert got.returncode == 0 and got.stdout.strip() == "inactive", got
+            offered = lifecycle("list", "/usv1/usv_controller")
+            assert offered.returncode == 0 and "activate" in offered.stdout \
+                and "cleanup" in offered.stdout, offered
+
+            k = [0]
+
+            def drive() -> None:  # the vessel's driver: a state every call, stamped anew
+                k[0] += 1
+                odom_pub.publish(odometry_from_state(np.array([0.1, 0.1, 0.0]), np.zeros(3),
+                                                     p.node.get_clock().now().nanoseconds
+                                                     * 1e-9))
+            p.spin_until(lambda: odom_pub.get_subscription_count() >= 1, 30,
+                         "the controller on /usv1/odom")
+            for _ in range(30):
+                drive()
+                p.spin_for(0.01)  # pacing only
+            assert cmds == []  # configured, not armed
+            armed = lifecycle("set", "/usv1/usv_controller", "activate")
+            assert armed.returncode == 0, armed
+            assert lifecycle("get", "/usv1/usv_controller").stdout.strip() == "active"
+
+            def commanded() -> bool:
+                drive()
+                p.spin_for(0.01)
+                return len(cmds) >= 5
+            p.spin_until(commanded, 60, "commands on /usv1/cmd_wrench")
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=120) == 0, out.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert "Traceback" not in out.read_text()
