@@ -567,3 +567,43 @@ def test_bad_sensor_or_observer_parameter_stops_with_one_line(tmp_path: Path, mo
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and needle in errors[0], proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_publish_on_measurement_answers_each_fused_pose_once(tmp_path: Path) -> None:
+    """``publish_on: measurement``: one estimate after each fused measurement, stamped with its
+    arrival on the node clock (never before the measurement's own stamp), none for a refused
+    one and none between measurements. Each pose is sent once the one before was answered."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseWithCovarianceStamped
+    from nav_msgs.msg import Odometry
+
+    from usv_msgs_py.qos import ANALYSIS_QOS, DIAGNOSTICS_QOS
+
+    truth = np.array([1.0, 2.0, 0.5])
+    env = ros_env(44, tmp_path)
+    with processes(env, tmp_path) as start, probe(env) as p:
+        obs = start("observer", node_command(OBSERVER, "-p", "publish_on:=measurement", "-p",
+                                             "diagnostics_period_s:=0.1", params_file=None))
+        odom = p.record(Odometry, "odom", ANALYSIS_QOS)
+        diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        pose_pub = p.node.create_publisher(PoseWithCovarianceStamped, "pose", ANALYSIS_QOS)
+        p.spin_until(lambda: pose_pub.get_subscription_count() > 0, 30, "the observer", [obs])
+        sent = []
+        for k in range(12):
+            n = len(odom)
+            sent.append(_now(p))
+            pose_pub.publish(_pose_msg(truth, sent[-1]))
+            p.spin_until(lambda n=n: len(odom) > n, 30, f"the estimate after pose {k}", [obs])
+        refused = _pose_msg(truth, _now(p))
+        refused.pose.pose.position.x = math.nan
+        pose_pub.publish(refused)
+        p.spin_until(lambda: diagnostics_values(diags, "usv_observer").get(
+            "invalid_measurements") == "1", 30, "the refusal counted", [obs])
+        p.spin_for(0.3)  # nothing is due: no timer, no measurement
+        values = diagnostics_values(diags, "usv_observer")
+    assert len(odom) == len(sent) == int(values["accepted"]) == int(values["published"])
+    stamps = [_stamp(m) for m in odom]
+    assert all(s >= t for s, t in zip(stamps, sent))  # wall-clock order
+    assert stamps == sorted(stamps)
+    pose = np.array([[m.pose.pose.position.y, m.pose.pose.position.x] for m in odom])  # NED
+    assert np.abs(pose - truth[:2]).max() < 1e-3
