@@ -7,7 +7,7 @@ OUT    ?= runs/demo
 # Discovery never leaves this machine (tests, demo and benchmarks set it too).
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: venv demo experiment test lint bench bench-batch bench-dds bench-replay clean
+.PHONY: venv demo experiment test docs lint bench bench-batch bench-dds bench-replay clean
 
 $(BIN)/usv: requirements/lock.txt setup.py
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,10 @@ experiment: venv
 test: venv
 	$(BIN)/ruff check usv_control usv_sim usv_msgs_py test bench launch
 	$(BIN)/python -m pytest -q test
+
+# docs/nodes.md's parameter tables from the nodes' declarations (the suite checks they are current).
+docs: venv
+	$(BIN)/python -m usv_control.config.doc_tables docs/nodes.md
 
 bench: venv
 	$(BIN)/python bench/bench_core.py

@@ -67,8 +67,10 @@ class ParamSpec:
             return "true or false"
         if self.kind is str:
             return "a non-empty string"
-        lo = "-inf" if self.low is None else f"{self.low:g}"
-        hi = "inf" if self.high is None else f"{self.high:g}"
+        def num(x: float) -> str:  # integers in full (a seed's 2147483647), floats short
+            return str(int(x)) if self.kind is int and float(x).is_integer() else f"{x:g}"
+        lo = "-inf" if self.low is None else num(self.low)
+        hi = "inf" if self.high is None else num(self.high)
         bracket = "(" if self.open_low or self.low is None else "["
         text = f"{bracket}{lo}, {hi}]"
         if self.kind is tuple:

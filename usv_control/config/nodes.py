@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,11 +42,11 @@ __all__ = [
     "simulator_actuator_param_specs",
     "EKF_PREFIX", "FAULT_PREFIX", "SENSOR_PREFIX", "ControllerNodeConfig", "MeasurementInput",
     "ExciteNodeConfig", "ObserverNodeConfig", "PublishOn", "excite_param_specs",
-    "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode",
+    "NODE_PARAMETERS", "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode",
     "SimulatorConfig", "SimulatorNodeConfig", "TrajectoryConfig", "TrajectoryNodeConfig",
     "Trigger", "WrenchInput", "controller_node_param_specs", "make_reference",
     "fault_from_values", "observer_param_specs", "sensor_from_values",
-    "simulator_fault_param_specs", "simulator_param_specs",
+    "simulator_fault_param_specs", "simulator_node_param_specs", "simulator_param_specs",
     "simulator_sensor_param_specs", "split_build", "trajectory_param_specs",
 ]
 
@@ -216,14 +216,23 @@ class SimulatorNodeConfig:
                                         "cannot answer before its first measurement)")
     min_command_publishers: int = param(0, "realtime: start the simulated time only when the "
                                         "command topic (cmd_wrench or actuator_commands) has "
-                                        "this many publishers and every ground_truth/* topic "
-                                        "min_ground_truth_subscribers subscribers", 0, 100)
+                                        "this many publishers, the state output (pose or "
+                                        "odom) a subscriber and every ground_truth/* topic "
+                                        "min_ground_truth_subscribers subscribers (0 = start "
+                                        "at once)", 0, 100)
     max_catch_up_periods: int = param(0, "realtime with publish_clock: integrate at most this "
                                       "many periods per timer tick; when further behind, "
                                       "simulated time slips (real-time factor < 1) instead of "
                                       "jumping under one command (0 = always catch up)", 0, 1000)
     progress_period_s: float = param(10.0, "log progress every this many simulated seconds "
                                      "(0 = never)", 0.0, 1e6)
+    max_recorder_lag: int = param(0, "lockstep: hold a command while the next state would be "
+                                  "more than this many steps ahead of what the recorder "
+                                  "reports on usv_recorder/progress (0 = never wait for the "
+                                  "recorder)", 0, 100000)
+    recorder_timeout_s: float = param(30.0, "lockstep backpressure: after this long [s, wall] "
+                                      "holding a command for a silent recorder, stop waiting "
+                                      "for it (logged, counted)", 0.1, 3600.0)
     input_mode: InputMode = param(InputMode.BODY_WRENCH, "body_wrench (cmd_wrench applied "
                                   "exactly) or actuators (actuator_commands through the "
                                   "actuator dynamics and force model)")
@@ -611,3 +620,21 @@ def split_build(values: Mapping[str, Any], classes: tuple[type, ...],
     if unknown:
         raise ParamError(f"{where}{unknown[0]}: unknown parameter")
     return out
+
+
+def simulator_node_param_specs() -> list[ParamSpec]:
+    """Every parameter ``usv_simulator`` declares: plant and node, sensor, actuators, fault."""
+    return (simulator_param_specs() + simulator_sensor_param_specs()
+            + simulator_actuator_param_specs() + simulator_fault_param_specs())
+
+
+#: The declarations of each node with a declared parameter set, by node name: what the nodes
+#: declare and what docs/nodes.md's parameter tables are generated from (``make docs``).
+NODE_PARAMETERS: dict[str, Callable[[], list[ParamSpec]]] = {
+    "usv_simulator": simulator_node_param_specs,
+    "usv_allocator": allocator_param_specs,
+    "usv_observer": observer_param_specs,
+    "usv_trajectory": trajectory_param_specs,
+    "usv_excite": excite_param_specs,
+    "usv_controller": controller_node_param_specs,
+}

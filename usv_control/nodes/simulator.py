@@ -70,7 +70,6 @@ import time
 import numpy as np
 from geometry_msgs.msg import PoseWithCovarianceStamped, Vector3Stamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -88,10 +87,8 @@ from usv_control.config.nodes import (
     actuators_from_values,
     fault_from_values,
     sensor_from_values,
-    simulator_actuator_param_specs,
-    simulator_fault_param_specs,
+    simulator_node_param_specs,
     simulator_param_specs,
-    simulator_sensor_param_specs,
     split_build,
 )
 from usv_control.nodes.common import ParameterSet, analysis_publisher, listened, run_node
@@ -129,10 +126,7 @@ class SimulatorNode(Node):
 
     def __init__(self) -> None:
         super().__init__("usv_simulator")
-        self._params = ParameterSet(self, simulator_param_specs()
-                                    + simulator_sensor_param_specs()
-                                    + simulator_actuator_param_specs()
-                                    + simulator_fault_param_specs())
+        self._params = ParameterSet(self, simulator_node_param_specs())
         actuator_params = actuators_from_values(self._params.values, "usv_simulator.")
         sensor_params = sensor_from_values(self._params.values, "usv_simulator.")
         fault = fault_from_values(self._params.values, "usv_simulator.")
@@ -197,18 +191,8 @@ class SimulatorNode(Node):
         else:
             self._command_sub = self.create_subscription(Wrench, node.command_topic,
                                                          self._on_command, COMMAND_QOS)
-        self.max_recorder_lag = int(self.declare_parameter(
-            "max_recorder_lag", 0, ParameterDescriptor(
-                description="lockstep: hold a command while the next state would be more than "
-                "this many steps ahead of what the recorder reports on usv_recorder/progress "
-                "(0 = never wait for the recorder)", read_only=True,
-                integer_range=[IntegerRange(from_value=0, to_value=100000)])).value)
-        self.recorder_timeout_s = float(self.declare_parameter(
-            "recorder_timeout_s", 30.0, ParameterDescriptor(
-                description="lockstep backpressure: after this long [s, wall] holding a command "
-                "for a silent recorder, stop waiting for it (logged, counted)", read_only=True,
-                floating_point_range=[FloatingPointRange(from_value=0.1, to_value=3600.0)])
-        ).value)
+        self.max_recorder_lag = node.max_recorder_lag
+        self.recorder_timeout_s = node.recorder_timeout_s
         self.recorder_timeouts = 0  # backpressure given up on a silent recorder
         self._progress_sub = None
         if self.lockstep and self.max_recorder_lag > 0:
