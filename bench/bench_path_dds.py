@@ -1,26 +1,26 @@
-"""Path intake against control timing over DDS (issue 8): a wall-clock A/B, so a benchmark.
+"""Path intake against control timing over DDS: a wall-clock A/B, so a benchmark.
 
-Moved out of the suite (issue 24: no test judges how fast). The controller runs the realtime
-configuration (config/realtime.yaml: 100 Hz, a step per odometry message). The probe streams
-odometry at 100 Hz in alternating 1 s segments: without path updates (A) and while a helper
-process (test/path_publisher.py) publishes large pre-serialized paths at a few hertz (B), none
-in the last 0.25 s of a B segment so that what a path causes ends within B. The same run thus
-measures both conditions under the same machine load, interleaved finely (8 segments each).
+Moved out of the suite (no test judges how fast, docs/testing.md). The controller runs the
+realtime configuration (config/realtime.yaml: 100 Hz, a step per odometry message). The probe
+streams odometry at 100 Hz in alternating 1 s segments: without path updates (A) and while a
+helper process (test/path_publisher.py) publishes large pre-serialized paths at a few hertz (B),
+none in the last 0.25 s of a B segment so that what a path causes ends within B. The same run
+thus measures both conditions under the same machine load, interleaved finely (8 segments each).
 The odometry stamps are a synthetic timeline (the probe's monotonic clock + 100 s) and
-``controller/command`` carries the stamp of the state it answers, so every state is matched
-to its answer exactly.
+``controller/command`` carries the stamp of the state it answers, so every state is matched to
+its answer exactly.
 
 Reported per path size, condition B beside condition A of the same run (ratios, not only
-absolutes): the share of odometry answered and the two longest gaps between answered states
-(in odometry time, less the time the probe itself fell behind its schedule). Targets (from
-issue 8, judged here, not in a test): B answers at most 5 percentage points less, its second
-longest gap at most 30 ms and its longest at most 100 ms longer than A's. Before issue 8,
-on a quiet machine: 86 % answered against 100 %, longest gaps 80 and 80 ms against 10 and
-10 ms (2 401 poses at 4 Hz); 10 % against 95 % (24 000 poses at 2 Hz).
+absolutes): the share of odometry answered and the two longest gaps between answered states (in
+odometry time, less the time the probe itself fell behind its schedule). Targets (judged here,
+not in a test): B answers at most 5 percentage points less, its second longest gap at most 30 ms
+and its longest at most 100 ms longer than A's. Before the intake left the control thread, on a
+quiet machine: 86 % answered against 100 %, longest gaps 80 and 80 ms against 10 and 10 ms (2401
+poses at 4 Hz); 10 % against 95 % (24000 poses at 2 Hz).
 
 Run: ``.venv/bin/python bench/bench_path_dds.py [--quick]`` (domains 53-54, localhost only);
-prints one JSON document. The suite keeps the functional side
-(test/test_path_intake_dds.py: control goes on while paths are taken in, on counts).
+prints one JSON document. The suite keeps the functional side (test/test_path_intake_dds.py:
+control goes on while paths are taken in, on counts).
 """
 
 from __future__ import annotations

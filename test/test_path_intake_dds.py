@@ -1,4 +1,4 @@
-"""Taking in reference paths does not hold control up (issue 8), with real processes over DDS.
+"""Taking in reference paths does not hold control up, with real processes over DDS.
 
 The controller runs the realtime configuration (config/realtime.yaml: 100 Hz, a step per
 odometry message). The probe plays the vessel in round trips: it sends a state, waits for the
