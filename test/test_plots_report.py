@@ -90,13 +90,13 @@ def test_plot_runs_decimates_large_logs(tmp_path, monkeypatch):
     logs = [_log(n, T=63.0, h=1e-3, estimate=(n == "rbf_ftfosmc"))
             for n in ("rbf_ftfosmc", "ftfosmc", "afntsmc", "nftsmc")]
     figures = {}
-    save = plots._save
+    save = plots.save_figure
 
     def keep(fig, path):
         figures[path.stem] = fig
         return save(fig, path)
 
-    monkeypatch.setattr(plots, "_save", keep)
+    monkeypatch.setattr(plots, "save_figure", keep)
     paths = plot_runs(logs, tmp_path)
     assert [p.stem for p in paths] == [*BASE_FIGS, "uncertainty"]
     n = logs[0].t.size

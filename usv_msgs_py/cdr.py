@@ -32,8 +32,8 @@ from usv_msgs_py.conventions import WORLD_FRAME, InvalidMessage
 from usv_msgs_py.frames import FrameConvention
 from usv_msgs_py.path_arrays import reference_from_arrays
 
-__all__ = ["MalformedCdr", "PathFields", "open_cdr", "path_fields_from_cdr",
-           "reference_from_path_cdr"]
+__all__ = ["MAX_TRAILING_BYTES", "MalformedCdr", "PathFields", "frame_text", "open_cdr",
+           "path_fields_from_cdr", "reference_from_path_cdr"]
 
 _ENCAPSULATIONS = {b"\x00\x01": "<", b"\x00\x00": ">"}
 _POSE_BYTES = 56  # 7 float64: position xyz, orientation xyzw
@@ -41,7 +41,7 @@ _POSE_BYTES = 56  # 7 float64: position xyz, orientation xyzw
 #: doubles, when an empty frame id comes without its NUL and no padding is needed.
 _MIN_POSE_BYTES = 68
 #: Bytes a serialized payload may carry after the message (padding to a multiple of 4).
-_MAX_TRAILING = 3
+MAX_TRAILING_BYTES = 3
 
 
 class MalformedCdr(InvalidMessage):
@@ -132,7 +132,8 @@ class _Reader:
         return values
 
 
-def _text(raw: bytes, what: str) -> str:
+def frame_text(raw: bytes, what: str) -> str:
+    """A frame id's raw bytes (without its NUL) as text; MalformedCdr if not UTF-8 or NUL."""
     if b"\x00" in raw:
         raise MalformedCdr(f"malformed CDR: {what} frame_id contains a NUL character")
     try:
@@ -166,10 +167,10 @@ def path_fields_from_cdr(data: bytes | bytearray | memoryview) -> PathFields:
     if n > 1 and _read_uniform(r, order, n, sec, nanosec, values, raw_frames) < n:
         _read_gathered(r, order, n, sec, nanosec, values, raw_frames)
     trailing = r.end - r.pos
-    if trailing > _MAX_TRAILING:
+    if trailing > MAX_TRAILING_BYTES:
         raise MalformedCdr(f"malformed CDR: {trailing} bytes after the end of the Path")
-    frames = {_text(f, f"poses[{k}].header"): k for f, k in raw_frames.items()}
-    return PathFields(_text(frame, "path header"), frames, sec, nanosec,
+    frames = {frame_text(f, f"poses[{k}].header"): k for f, k in raw_frames.items()}
+    return PathFields(frame_text(frame, "path header"), frames, sec, nanosec,
                       values[:, :3], values[:, 3:])
 
 

@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from usv_msgs_py.cdr import _MAX_TRAILING, MalformedCdr, _text, open_cdr
+from usv_msgs_py.cdr import MAX_TRAILING_BYTES, MalformedCdr, frame_text, open_cdr
 from usv_msgs_py.conventions import BODY_FRAME, WORLD_FRAME, seconds_to_nanoseconds, vec3_in
 from usv_msgs_py.frames import FrameConvention, body_out
 from usv_msgs_py.wire import pose_to_wire, state_from_fields
@@ -119,9 +119,10 @@ def state_from_odometry_cdr(data: bytes | bytearray | memoryview,
     twist = struct.unpack_from(r.order + "6d", r.data, r.pos + _COVARIANCE_BYTES)
     r.pos += 2 * _COVARIANCE_BYTES + 48
     trailing = r.end - r.pos
-    if trailing > _MAX_TRAILING:
+    if trailing > MAX_TRAILING_BYTES:
         raise MalformedCdr(f"malformed CDR: {trailing} bytes after the end of the Odometry")
-    return state_from_fields(_text(frame, "odometry header"), _text(child, "child_frame_id"),
+    return state_from_fields(frame_text(frame, "odometry header"),
+                             frame_text(child, "child_frame_id"),
                              sec, nanosec, pose[:3], pose[3:], twist[:3], twist[3:],
                              frame_id, child_frame_id, convention)
 

@@ -14,10 +14,10 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["Disturbance", "NoDisturbance", "PaperDisturbance"]
+__all__ = ["MEAN_N", "MEAN_X", "MEAN_Y", "Disturbance", "NoDisturbance", "PaperDisturbance"]
 
-# Eq. 48 constants: delta_i = A_i (1 + a_i f_i(w_i t)).
-_AX, _AY, _AN = 11.0 / 12.0, 25.0 / 179.0, 950.0 / 636.0
+#: Eq. 48 means A_i [N, N, N m] of delta_i = A_i (1 + a_i f_i(w_i t)).
+MEAN_X, MEAN_Y, MEAN_N = 11.0 / 12.0, 25.0 / 179.0, 950.0 / 636.0
 
 
 @runtime_checkable
@@ -47,9 +47,9 @@ class PaperDisturbance:
         """Return ``(dX [N], dY [N], dN [N·m])`` at time ``t`` [s] as Python floats."""
         k = self.scale
         return (
-            k * _AX * (1.0 + 0.1 * math.sin(0.2 * t)),
-            k * _AY * (1.0 + 0.3 * math.cos(0.4 * t)),
-            k * _AN * (1.0 + 0.4 * math.sin(0.1 * t)),
+            k * MEAN_X * (1.0 + 0.1 * math.sin(0.2 * t)),
+            k * MEAN_Y * (1.0 + 0.3 * math.cos(0.4 * t)),
+            k * MEAN_N * (1.0 + 0.4 * math.sin(0.1 * t)),
         )
 
     def __call__(self, t: float) -> np.ndarray:

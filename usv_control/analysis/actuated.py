@@ -364,22 +364,22 @@ def actuator_metrics(trace: ActuatorTrace, actuators: CyberShip2ActuatorParams,
 def plot_actuator_commands(traces: Mapping[str, ActuatorTrace], out_dir: Path,
                            filename: str) -> Path:
     """One figure: the five actuator commands (rpm, degrees) of several runs, overlaid."""
-    from usv_control.analysis.plots import _new_figure, _plot_line, _save
+    from usv_control.analysis.plots import new_figure, plot_decimated, save_figure
 
-    fig, axes = _new_figure(5, height=1.7)
+    fig, axes = new_figure(5, height=1.7)
     labels = ("n1 [rpm]", "n2 [rpm]", "n3 [rpm]", "δ1 [deg]", "δ2 [deg]")
     for run, trace in traces.items():
         scale = np.array([_RPM, _RPM, _RPM, 180.0 / math.pi, 180.0 / math.pi])
         values = trace.commands * scale
         for i in range(5):
-            _plot_line(axes[i, 0], trace.t, values[:, i], label=run, lw=0.8)
+            plot_decimated(axes[i, 0], trace.t, values[:, i], label=run, lw=0.8)
     for i in range(5):
         axes[i, 0].set_ylabel(labels[i])
         axes[i, 0].grid(True, alpha=0.3)
     axes[0, 0].legend(loc="best", fontsize=8)
     axes[4, 0].set_xlabel("t [s]")
     fig.suptitle("actuator commands")
-    return _save(fig, Path(out_dir) / filename)
+    return save_figure(fig, Path(out_dir) / filename)
 
 
 def _f(x: float | None, digits: int = 3) -> str:

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from usv_control.analysis.runlog import _SERIES, RunLog
+from usv_control.analysis.runlog import SERIES, RunLog
 from usv_control.control.controllers import ControllerConfig, ControllerState, make_controller
 from usv_control.control.controllers.base import TrackingController
 from usv_control.control.trajectories import Reference
@@ -300,7 +300,7 @@ class LogRecorder:
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         self._t = np.empty(capacity)
-        self._series = {key: np.full((capacity, *vector_shape), np.nan) for key in _SERIES}
+        self._series = {key: np.full((capacity, *vector_shape), np.nan) for key in SERIES}
         self._n = 0
 
     def __call__(self, step: BatchStep) -> None:

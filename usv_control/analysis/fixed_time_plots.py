@@ -21,6 +21,7 @@ from usv_control.analysis.fixed_time import (
     StudySpec,
     group_minimum_time_s,
 )
+from usv_control.analysis.plots import save_figure
 
 __all__ = ["plot_histograms", "plot_reaching_vs_error", "plot_saturation_ratio",
            "plot_settling_vs_error", "plot_study", "plot_sweep"]
@@ -37,11 +38,6 @@ def _figure(rows: int, cols: int, width: float = 3.3, height: float = 2.8
                  layout="constrained")
     FigureCanvasAgg(fig)
     return fig, fig.subplots(rows, cols, squeeze=False)
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
-    return path
 
 
 def _color(kind: str) -> str:
@@ -96,7 +92,7 @@ def plot_settling_vs_error(groups: Mapping[str, GroupResult], bound_s: float, pa
             _finish(ax, f"{kind}: {label}", "settling time [s]" if j == 0 else None,
                     g.starts.position_error_m)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path, DPI)
 
 
 def plot_reaching_vs_error(groups: Mapping[str, GroupResult], bound_s: float, eps: float,
@@ -113,7 +109,7 @@ def plot_reaching_vs_error(groups: Mapping[str, GroupResult], bound_s: float, ep
         _finish(ax, f"{kind}: |s| <= {eps:g}", "reaching time [s]" if j == 0 else None,
                 g.starts.position_error_m)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path, DPI)
 
 
 def plot_sweep(rows: Sequence[Mapping[str, object]], path: Path, title: str) -> Path:
@@ -160,7 +156,7 @@ def plot_sweep(rows: Sequence[Mapping[str, object]], path: Path, title: str) -> 
             ax.set_title(f"{gain}: {label}", fontsize=9)
             ax.legend(fontsize=6)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path, DPI)
 
 
 def plot_histograms(variants: Mapping[str, Mapping[str, GroupResult]], path: Path,
@@ -192,7 +188,7 @@ def plot_histograms(variants: Mapping[str, Mapping[str, GroupResult]], path: Pat
     for idx in range(len(names), rows * cols):
         axes[idx // cols, idx % cols].set_visible(False)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path, DPI)
 
 
 def plot_saturation_ratio(groups: Mapping[str, GroupResult],
@@ -242,7 +238,7 @@ def plot_saturation_ratio(groups: Mapping[str, GroupResult],
                   else "settling / minimum time")
     ax.legend(fontsize=7)
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path, DPI)
 
 
 def plot_study(spec: StudySpec, groups: Mapping[str, Mapping[str, GroupResult]],

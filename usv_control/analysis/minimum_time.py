@@ -483,11 +483,11 @@ def paper_disturbance(scale, t) -> list:
     """
     import casadi as ca
 
-    from usv_sim.disturbance import _AN, _AX, _AY
+    from usv_sim.disturbance import MEAN_N, MEAN_X, MEAN_Y
 
-    return [scale * _AX * (1.0 + 0.1 * ca.sin(0.2 * t)),
-            scale * _AY * (1.0 + 0.3 * ca.cos(0.4 * t)),
-            scale * _AN * (1.0 + 0.4 * ca.sin(0.1 * t))]
+    return [scale * MEAN_X * (1.0 + 0.1 * ca.sin(0.2 * t)),
+            scale * MEAN_Y * (1.0 + 0.3 * ca.cos(0.4 * t)),
+            scale * MEAN_N * (1.0 + 0.4 * ca.sin(0.1 * t))]
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 from usv_control.analysis.metrics import body_reference_velocity
 from usv_control.analysis.runlog import RunLog
 
-__all__ = ["plot_runs", "decimate"]
+__all__ = ["decimate", "new_figure", "plot_decimated", "plot_runs", "save_figure"]
 
 DPI = 120
 MAX_POINTS = 5000
@@ -99,16 +99,18 @@ def _robust_limits(values: Sequence[np.ndarray], q: float = 0.5,
     return (float(lo - pad), float(hi + pad)), peak
 
 
-def _new_figure(rows: int, cols: int = 1, height: float = 2.4,
-                width: float = 9.0) -> tuple[Figure, np.ndarray]:
+def new_figure(rows: int, cols: int = 1, height: float = 2.4,
+               width: float = 9.0) -> tuple[Figure, np.ndarray]:
+    """An Agg figure of ``rows`` x ``cols`` axes (``height`` [in] a row, ``width`` [in])."""
     fig = Figure(figsize=(width, height * rows + 0.6), dpi=DPI, layout="constrained")
     FigureCanvasAgg(fig)
     axes = fig.subplots(rows, cols, squeeze=False)
     return fig, axes
 
 
-def _save(fig: Figure, path: Path) -> Path:
-    fig.savefig(path, dpi=DPI)
+def save_figure(fig: Figure, path: Path, dpi: int = DPI) -> Path:
+    """Write ``fig`` to ``path`` at ``dpi`` (the run figures' by default); returns ``path``."""
+    fig.savefig(path, dpi=dpi)
     return path
 
 
@@ -120,10 +122,11 @@ def _finish_stack(fig: Figure, axes, labels: Sequence[str], title: str, path: Pa
     axes[0, 0].legend(loc="best", fontsize=8)
     axes[2, 0].set_xlabel("t [s]")
     fig.suptitle(title)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
-def _plot_line(ax, t: np.ndarray, y: np.ndarray, **kwargs) -> None:
+def plot_decimated(ax, t: np.ndarray, y: np.ndarray, **kwargs) -> None:
+    """``ax.plot`` of ``y`` over ``t``, decimated for long logs (:func:`decimate`)."""
     td, yd = decimate(t, y)
     ax.plot(td, yd, **kwargs)
 
@@ -190,21 +193,21 @@ def _trajectory(logs: Sequence[RunLog], path: Path) -> Path:
     ax.set_title("Trajectory in the plane (world NED frame, East right, North up)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _tracking(logs: Sequence[RunLog], path: Path) -> Path:
-    fig, axes = _new_figure(3)
+    fig, axes = new_figure(3)
     labels = ("x (North) [m]", "y (East) [m]", "ψ [rad]")
     refs = _references(logs)
     for k, log in enumerate(logs):
         color = _COLORS[k % len(_COLORS)]
         series = (log.eta[:, 0], log.eta[:, 1], _heading_display(log))
         for i in range(3):
-            _plot_line(axes[i, 0], log.t, series[i], color=color, linewidth=1.1, label=log.name)
+            plot_decimated(axes[i, 0], log.t, series[i], color=color, linewidth=1.1, label=log.name)
     for j in refs:
         for i in range(3):
-            _plot_line(axes[i, 0], logs[j].t, logs[j].x_r[:, i],
+            plot_decimated(axes[i, 0], logs[j].t, logs[j].x_r[:, i],
                        label=_ref_label(logs, j, len(refs)), **_REF)
     return _finish_stack(fig, axes, labels,
                          "Pose tracking x, y, ψ vs reference (world NED frame)", path)
@@ -224,13 +227,14 @@ def _errors(logs: Sequence[RunLog], path: Path) -> Path:
         t = log.t
         z = t <= t[0] + ZOOM_S if len(log) else np.zeros(0, dtype=bool)
         for i in range(3):
-            _plot_line(full[i], t, log.error[:, i], color=color, linewidth=1.0, label=log.name)
-            _plot_line(zoom[i], t[z], log.error[z, i], color=color, linewidth=1.0)
+            plot_decimated(full[i], t, log.error[:, i], color=color, linewidth=1.0, label=log.name)
+            plot_decimated(zoom[i], t[z], log.error[z, i], color=color, linewidth=1.0)
         e_xy = np.hypot(log.error[:, 0], log.error[:, 1])
         floor = 1e-12
-        _plot_line(log_xy, t, np.maximum(e_xy, floor), color=color, linewidth=1.0, label=log.name)
-        _plot_line(log_psi, t, np.maximum(np.abs(log.error[:, 2]), floor), color=color,
-                   linewidth=1.0)
+        plot_decimated(log_xy, t, np.maximum(e_xy, floor), color=color, linewidth=1.0,
+                       label=log.name)
+        plot_decimated(log_psi, t, np.maximum(np.abs(log.error[:, 2]), floor), color=color,
+                       linewidth=1.0)
     for i in range(3):
         for ax in (full[i], zoom[i]):
             ax.axhline(0.0, color="black", linewidth=0.6)
@@ -247,35 +251,35 @@ def _errors(logs: Sequence[RunLog], path: Path) -> Path:
         ax.grid(True, which="both", alpha=0.3)
     log_xy.legend(loc="best", fontsize=8)
     fig.suptitle("Tracking errors e = η − x_r (world NED frame, heading wrapped) [m, m, rad]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def _velocities(logs: Sequence[RunLog], path: Path) -> Path:
-    fig, axes = _new_figure(3)
+    fig, axes = new_figure(3)
     labels = ("u (surge) [m/s]", "v (sway) [m/s]", "r (yaw rate) [rad/s]")
     refs = _references(logs)
     for k, log in enumerate(logs):
         color = _COLORS[k % len(_COLORS)]
         for i in range(3):
-            _plot_line(axes[i, 0], log.t, log.nu[:, i], color=color, linewidth=1.1,
+            plot_decimated(axes[i, 0], log.t, log.nu[:, i], color=color, linewidth=1.1,
                        label=log.name)
     for j in refs:
         nu_r = body_reference_velocity(logs[j].x_r, logs[j].x_r_dot)
         label = "ν_r = R(ψ_r)ᵀ ẋ_r" + ("" if len(refs) == 1 else f" ({logs[j].name})")
         for i in range(3):
-            _plot_line(axes[i, 0], logs[j].t, nu_r[:, i], label=label, **_REF)
+            plot_decimated(axes[i, 0], logs[j].t, nu_r[:, i], label=label, **_REF)
     return _finish_stack(fig, axes, labels,
                          "Body velocities u, v, r vs reference (body FRD frame)", path)
 
 
 def _control(logs: Sequence[RunLog], path: Path) -> Path:
-    fig, axes = _new_figure(3)
+    fig, axes = new_figure(3)
     labels = ("τ_X [N]", "τ_Y [N]", "τ_N [N·m]")
     clipped = []
     for i in range(3):
         ax = axes[i, 0]
         for k, log in enumerate(logs):
-            _plot_line(ax, log.t, log.tau[:, i], color=_COLORS[k % len(_COLORS)], linewidth=0.9,
+            plot_decimated(ax, log.t, log.tau[:, i], color=_COLORS[k % len(_COLORS)], linewidth=0.9,
                        label=log.name)
         limits, peak = _robust_limits([log.tau[:, i] for log in logs])
         if limits is not None:
@@ -294,7 +298,7 @@ def _uncertainty(logs: Sequence[RunLog], path: Path) -> Path | None:
     est = [(k, log) for k, log in enumerate(logs) if log.has_estimate]
     if not est:
         return None
-    fig, axes = _new_figure(3)
+    fig, axes = new_figure(3)
     labels = ("f_1 (x) [m/s²]", "f_2 (y) [m/s²]", "f_3 (ψ) [rad/s²]")
     single = len(est) == 1
     any_truth = False
@@ -303,14 +307,14 @@ def _uncertainty(logs: Sequence[RunLog], path: Path) -> Path | None:
         shown = []
         for k, log in est:
             color = _COLORS[k % len(_COLORS)]
-            _plot_line(ax, log.t, log.f_hat[:, i], color=color, linewidth=1.1,
+            plot_decimated(ax, log.t, log.f_hat[:, i], color=color, linewidth=1.1,
                        label=f"{log.name}: f̂")
             shown.append(log.f_hat[:, i])
             if log.has_ground_truth:
                 any_truth = True
                 style = dict(_REF) if single else {"color": color, "linestyle": "--",
                                                    "linewidth": 1.0, "alpha": 0.8}
-                _plot_line(ax, log.t, log.f_u[:, i], label=f"{log.name}: true f_u", **style)
+                plot_decimated(ax, log.t, log.f_u[:, i], label=f"{log.name}: true f_u", **style)
                 shown.append(log.f_u[:, i])
         limits, peak = _robust_limits(shown)
         if limits is not None:
@@ -324,7 +328,7 @@ def _uncertainty(logs: Sequence[RunLog], path: Path) -> Path | None:
     axes[2, 0].set_xlabel("t [s]")
     what = "estimate f̂ vs true f_u" if any_truth else "estimate f̂ (no ground truth)"
     fig.suptitle(f"Lumped uncertainty: {what} (world NED frame) [m/s², m/s², rad/s²]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_runs(logs: Sequence[RunLog], out_dir: Path, prefix: str = "") -> list[Path]:

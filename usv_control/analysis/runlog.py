@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["RunLog", "RunLogBuffer"]
+__all__ = ["SERIES", "RunLog", "RunLogBuffer"]
 
-_SERIES = ("eta", "nu", "x_r", "x_r_dot", "x_r_ddot", "tau", "error", "surface", "f_hat",
+SERIES = ("eta", "nu", "x_r", "x_r_dot", "x_r_ddot", "tau", "error", "surface", "f_hat",
            "f_u", "delta")
 
 
@@ -59,7 +59,7 @@ class RunLog:
     def __post_init__(self) -> None:
         self.t = np.asarray(self.t, dtype=float)
         n = self.t.shape[0]
-        for key in _SERIES:
+        for key in SERIES:
             value = np.asarray(getattr(self, key), dtype=float)
             if value.shape != (n, 3):
                 raise ValueError(f"RunLog.{key} must have shape ({n}, 3), got {value.shape}")
@@ -93,7 +93,7 @@ class RunLogBuffer:
         if capacity < 1:
             raise ValueError(f"capacity must be >= 1, got {capacity}")
         self._t = np.empty(capacity)
-        self._series = {key: np.full((capacity, 3), np.nan) for key in _SERIES}
+        self._series = {key: np.full((capacity, 3), np.nan) for key in SERIES}
         self._n = 0
 
     def append(self, t: float, **rows: np.ndarray) -> None:

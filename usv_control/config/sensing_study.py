@@ -23,7 +23,7 @@ from usv_control.config.nodes import (
     make_reference,
     observer_param_specs,
 )
-from usv_control.config.study import _check, _names, open_study, study_section
+from usv_control.config.study import checked_names, checked_values, open_study, study_section
 from usv_control.control.controllers import CONTROLLER_NAMES
 from usv_control.estimation import ObserverParams
 from usv_control.params import ParamError, ParamSpec, build, param, take_prefix
@@ -115,9 +115,9 @@ def load_sensing_study(path: str | Path, quick: bool = False) -> SensingSpec:
     quick_controllers = raw_quick.pop("controllers", None)
     quick_seeds = raw_quick.pop("seeds", [1])
     seeds = _seeds(values.pop("seeds", [1, 2, 3]), where + "seeds")
-    quick_values = _check(_QUICK_KEYS, raw_quick, f"{where}quick.")
+    quick_values = checked_values(_QUICK_KEYS, raw_quick, f"{where}quick.")
     observer_levels = values.pop("observer", [True, False])
-    top = _check(_TOP_KEYS, values, where)
+    top = checked_values(_TOP_KEYS, values, where)
     observer_levels = tuple(_sequence(observer_levels))
     if not all(isinstance(v, bool) for v in observer_levels) or not observer_levels:
         raise ParamError(f"{where}observer: expected a list of true/false")
@@ -200,7 +200,7 @@ def load_sensing_study(path: str | Path, quick: bool = False) -> SensingSpec:
     configs = {kind: scenario.controller(kind) for kind in controllers}
     variants = _controller_variants(scenario, raw_variants, controllers, where)
     if quick:
-        kinds = (_names(quick_controllers, controllers, f"{where}quick.controllers")
+        kinds = (checked_names(quick_controllers, controllers, f"{where}quick.controllers")
                  if quick_controllers is not None else controllers[:2])
         configs = {k: configs[k] for k in kinds}
         variants = {k: v for k, v in variants.items() if v[0] in kinds}

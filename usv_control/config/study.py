@@ -36,7 +36,8 @@ from usv_control.control.controllers.base import AntiWindup
 from usv_control.params import ParamError, ParamSpec, build, flatten, param, take_prefix
 from usv_sim.parameters import PARAMETER_SETS, VESSEL_FILE_SUFFIXES
 
-__all__ = ["SECTION", "StudySettings", "load_fixed_time_study", "open_study", "study_section"]
+__all__ = ["SECTION", "StudySettings", "checked_names", "checked_values",
+           "load_fixed_time_study", "open_study", "study_section"]
 
 SECTION = "usv_study"
 SWEEP_GAINS = ("alpha_r", "beta_r", "alpha_s", "beta_s", "surface")  # surface: alpha_s, beta_s
@@ -85,7 +86,7 @@ _VARIANT_KEYS = {
     "controller_file": ParamSpec("controller_file", "x", "the controllers' settings from the "
                                  "usv_controller section of this scenario file (relative to "
                                  "the study file), e.g. a vessel's working settings"),
-    "controllers": None,  # a list of names, checked by _names
+    "controllers": None,  # a list of names, checked by checked_names
 }
 _SWEEP_KEYS = {
     "controller": ParamSpec("controller", "rbf_ftfosmc", "swept controller",
@@ -125,8 +126,9 @@ def study_section(path: str | Path, section: str = SECTION) -> dict[str, Any]:
     return flatten(block["ros__parameters"])
 
 
-def _check(specs: Mapping[str, ParamSpec], values: Mapping[str, Any], where: str
-           ) -> dict[str, Any]:
+def checked_values(specs: Mapping[str, ParamSpec], values: Mapping[str, Any], where: str
+                   ) -> dict[str, Any]:
+    """``values`` validated by ``specs`` (ParamError at ``where`` on an unknown key or value)."""
     out = {}
     for key, value in values.items():
         spec = specs.get(key)
@@ -136,7 +138,8 @@ def _check(specs: Mapping[str, ParamSpec], values: Mapping[str, Any], where: str
     return out
 
 
-def _names(value: Any, valid: tuple[str, ...], where: str) -> tuple[str, ...]:
+def checked_names(value: Any, valid: tuple[str, ...], where: str) -> tuple[str, ...]:
+    """``value``: a non-empty list of distinct names from ``valid`` (else ParamError)."""
     if isinstance(value, str) or not isinstance(value, (list, tuple)) or not value:
         raise ParamError(f"{where}: expected a non-empty list of " + ", ".join(valid))
     for name in value:
@@ -166,9 +169,9 @@ def _variants(scenario: Scenario, raw: Mapping[str, Any], controllers: tuple[str
     for name, fields in by_name.items():
         kinds = controllers
         if "controllers" in fields:
-            kinds = _names(fields.pop("controllers"), controllers,
+            kinds = checked_names(fields.pop("controllers"), controllers,
                            f"{where}variants.{name}.controllers")
-        v = _check(_VARIANT_KEYS, fields, f"{where}variants.{name}.")
+        v = checked_values(_VARIANT_KEYS, fields, f"{where}variants.{name}.")
         laws = scenario  # whose usv_controller section the variant's controllers take
         if "controller_file" in v:
             source = Path(scenario.source or ".").parent / v["controller_file"]
@@ -241,10 +244,10 @@ def _sweep(scenario: Scenario, raw: Mapping[str, Any], factors_override: tuple |
            horizon_override: float | None, primary: Variant,
            where: str) -> tuple[str, list[SweepPoint], int, float]:
     gains = raw.pop("gains", SWEEP_GAINS if raw else ())
-    v = _check(_SWEEP_KEYS, raw, f"{where}sweep.")
+    v = checked_values(_SWEEP_KEYS, raw, f"{where}sweep.")
     if not raw:
         return "rbf_ftfosmc", [], 0, 25.0
-    gains = _names(gains, SWEEP_GAINS, f"{where}sweep.gains")
+    gains = checked_names(gains, SWEEP_GAINS, f"{where}sweep.gains")
     kind = v.get("controller", "rbf_ftfosmc")
     factors = factors_override if factors_override is not None else v.get("factors",
                                                                            (0.316, 3.16))
@@ -292,7 +295,7 @@ def open_study(path: Path) -> tuple[Scenario, dict[str, Any], tuple[str, ...], s
     values = study_section(path)
     if not values:
         raise ParamError(f"{path}: no {SECTION} section (the study's settings)")
-    controllers = _names(values.pop("controllers", list(CONTROLLER_NAMES)), CONTROLLER_NAMES,
+    controllers = checked_names(values.pop("controllers", list(CONTROLLER_NAMES)), CONTROLLER_NAMES,
                          f"{where}controllers")
     if scenario.experiment.reference_pipeline is not ReferencePipeline.ANALYTIC:
         raise ParamError(f"{path}: usv_experiment.reference_pipeline: the study needs the "
@@ -315,7 +318,7 @@ def load_fixed_time_study(path: str | Path, quick: bool = False) -> StudySpec:
     scenario, values, controllers, where = open_study(path)
     raw_variants = take_prefix(values, "variants")
     raw_sweep = take_prefix(values, "sweep")
-    raw_quick = _check(_QUICK_KEYS, take_prefix(values, "quick"), f"{where}quick.")
+    raw_quick = checked_values(_QUICK_KEYS, take_prefix(values, "quick"), f"{where}quick.")
     settings = build(StudySettings, values, where=where)
     lo, hi = settings.position_error_m
     if lo > hi:
