@@ -588,6 +588,17 @@ def test_publish_on_measurement_answers_each_fused_pose_once(tmp_path: Path) -> 
         diags = p.record(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
         pose_pub = p.node.create_publisher(PoseWithCovarianceStamped, "pose", ANALYSIS_QOS)
         p.spin_until(lambda: pose_pub.get_subscription_count() > 0, 30, "the observer", [obs])
+        # warm-up: an estimate sent before the observer's writer matched this probe is lost,
+        # so poses go until one estimate came back, then the counts start from a report
+        while not odom:
+            pose_pub.publish(_pose_msg(truth, _now(p)))
+            p.spin_for(0.2)  # pacing only: the next pose if no estimate came
+            assert obs.proc.poll() is None, obs.text()[-2000:]
+        p.spin_until(lambda: int(diagnostics_values(diags, "usv_observer").get("accepted", 0))
+                     > 0, 30, "the warm-up reported", [obs])
+        p.spin_for(0.3)  # (a warm-up pose still in flight is reported meanwhile)
+        base = diagnostics_values(diags, "usv_observer")
+        n0 = len(odom)
         sent = []
         for k in range(12):
             n = len(odom)
@@ -601,7 +612,9 @@ def test_publish_on_measurement_answers_each_fused_pose_once(tmp_path: Path) -> 
             "invalid_measurements") == "1", 30, "the refusal counted", [obs])
         p.spin_for(0.3)  # nothing is due: no timer, no measurement
         values = diagnostics_values(diags, "usv_observer")
-    assert len(odom) == len(sent) == int(values["accepted"]) == int(values["published"])
+    accepted, published = (int(values[k]) - int(base[k]) for k in ("accepted", "published"))
+    odom = odom[n0:]
+    assert len(odom) == len(sent) == accepted == published
     stamps = [_stamp(m) for m in odom]
     assert all(s >= t for s, t in zip(stamps, sent))  # wall-clock order
     assert stamps == sorted(stamps)

@@ -16,8 +16,8 @@ the estimate predicted to the time it is published and stamped with it (with the
 newest point ``k / publish_rate_hz`` of the node clock, so successive outputs are whole periods
 apart however the timer jitters), so the sensor's latency is compensated and a controller
 stepping on ``odom`` sees the present. With ``publish_on: clock`` the present is the newest
-``/clock`` time (whatever ``use_sim_time``): measurements and wrenches wait for the next
-``/clock`` message, are fused with it as the present, and the estimate at that time is
+``/clock`` time (whatever ``use_sim_time``): measurements and wrenches wait until ``/clock``
+has reached their stamps, are fused with it as the present, and the estimate at that time is
 published once per new time, so a lockstep loop simulator -> pose -> observer -> odom ->
 controller -> command steps on simulated time alone. Bad input (refused by
 the message conversion, or by the filter: non-finite, covariance not symmetric positive
@@ -167,12 +167,12 @@ class ObserverNode(Node):
         """Fuse an input stamped ``stamp`` now, or with ``publish_on: clock`` at a /clock.
 
         With the clock: once /clock has reached its stamp (a reader behind the loop may hear
-        a step's measurement before that step's /clock). One stamped beyond
-        :data:`_CLOCK_AHEAD_S` of the newest /clock goes to the filter at once, which refuses
-        it as ``future``.
+        a step's measurement before that step's /clock; before the first /clock everything
+        waits). One stamped beyond :data:`_CLOCK_AHEAD_S` of the newest /clock goes to the
+        filter at once, which refuses it as ``future``.
         """
-        if self.config.publish_on is PublishOn.CLOCK and \
-                stamp <= self._clock_now + _CLOCK_AHEAD_S:
+        if self.config.publish_on is PublishOn.CLOCK and (
+                self._clock_now == -math.inf or stamp <= self._clock_now + _CLOCK_AHEAD_S):
             self._pending.append((stamp, fuse))
         else:
             fuse(self._now())
@@ -229,7 +229,11 @@ class ObserverNode(Node):
         except InvalidMessage as exc:
             self._invalid_wrench(exc)
             return
-        # stamped on arrival: with publish_on clock the newest /clock time
+        # stamped on arrival: with publish_on clock the newest /clock time (before the first
+        # one, the time of the first)
+        if self.config.publish_on is PublishOn.CLOCK and self._clock_now == -math.inf:
+            self._pending.append((-math.inf, lambda now: self._add_wrench(now, tau, now)))
+            return
         now = self._now()
         self._add_wrench(now, tau, now)
 
