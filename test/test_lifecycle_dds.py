@@ -12,6 +12,8 @@ import re
 import signal
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -213,6 +215,29 @@ def test_signal_in_each_state_exits_zero(tmp_path: Path, state: str, domain: int
     assert "Traceback" not in ctl.text()
 
 
+@contextmanager
+def _bringup(env: dict, tmp_path: Path, *args: str) -> Iterator[tuple[subprocess.Popen, Path]]:
+    """``usv bringup SCENARIO *args`` as a process, its output in ``tmp_path/bringup.txt``.
+
+    Yields ``(process, output file)``; at the end of the block SIGINT must stop it with exit
+    code 0 (a process still running after a failure is killed).
+    """
+    out = tmp_path / "bringup.txt"
+    with out.open("w") as sink:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO), *args,
+             "--log-dir", str(tmp_path / "logs")],
+            cwd=REPO, env=env, stdout=sink, stderr=subprocess.STDOUT)
+    try:
+        yield proc, out
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=120) == 0, out.read_text()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+
+
 def test_bringup_no_activate_leaves_the_controller_inactive(tmp_path: Path) -> None:
     """Bringup configures but does not arm: the vessel runs, no command is ever sent."""
     import time
@@ -224,14 +249,9 @@ def test_bringup_no_activate_leaves_the_controller_inactive(tmp_path: Path) -> N
     from usv_msgs_py.qos import COMMAND_QOS, ODOMETRY_QOS
 
     env = ros_env(81, tmp_path)
-    bag, out = tmp_path / "bag", tmp_path / "bringup.txt"
-    with out.open("w") as sink:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO),
-             "--domain", "81", "--no-activate", "--record", str(bag),
-             "--log-dir", str(tmp_path / "logs")],
-            cwd=REPO, env=env, stdout=sink, stderr=subprocess.STDOUT)
-    try:
+    bag = tmp_path / "bag"
+    with _bringup(env, tmp_path, "--domain", "81", "--no-activate", "--record", str(bag)) \
+            as (proc, out):
         with probe(env) as p:
             odom = p.record(Odometry, "odom", ODOMETRY_QOS)
             cmds = p.record(Wrench, "cmd_wrench", COMMAND_QOS)
@@ -242,12 +262,6 @@ def test_bringup_no_activate_leaves_the_controller_inactive(tmp_path: Path) -> N
             n = len(odom)
             p.spin_until(lambda: len(odom) >= n + 300, 60, "300 states after configure")
             assert cmds == []  # configured, never armed: not one command
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=120) == 0, out.read_text()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     text = out.read_text()
     assert "/usv_controller: configure -> inactive" in text
     assert "usv lifecycle set /usv_controller activate" in text
@@ -392,19 +406,13 @@ def test_bringup_for_a_real_vessel_in_a_namespace(tmp_path: Path) -> None:
     from usv_msgs_py.qos import COMMAND_QOS, ODOMETRY_PUBLISHER_QOS, publisher_profile
 
     env = ros_env(98, tmp_path)
-    out = tmp_path / "bringup.txt"
 
     def lifecycle(*args: str) -> subprocess.CompletedProcess:
         return subprocess.run([sys.executable, "-m", "usv_control.apps.cli", "lifecycle",
                                *args], cwd=REPO, env=env, capture_output=True, text=True,
                               timeout=120)
-    with out.open("w") as sink:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "usv_control.apps.cli", "bringup", str(SCENARIO),
-             "--domain", "98", "--namespace", "/usv1", "--no-simulator", "--no-activate",
-             "--log-dir", str(tmp_path / "logs")],
-            cwd=REPO, env=env, stdout=sink, stderr=subprocess.STDOUT)
-    try:
+    with _bringup(env, tmp_path, "--domain", "98", "--namespace", "/usv1", "--no-simulator",
+                  "--no-activate") as (proc, out):
         with probe(env) as p:
             cmds = p.record(Wrench, "/usv1/cmd_wrench", publisher_profile(COMMAND_QOS))
             odom_pub = p.node.create_publisher(Odometry, "/usv1/odom", ODOMETRY_PUBLISHER_QOS)
@@ -444,10 +452,4 @@ def test_bringup_for_a_real_vessel_in_a_namespace(tmp_path: Path) -> None:
                 p.spin_for(0.01)
                 return len(cmds) >= 5
             p.spin_until(commanded, 60, "commands on /usv1/cmd_wrench")
-        proc.send_signal(signal.SIGINT)
-        assert proc.wait(timeout=120) == 0, out.read_text()
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
     assert "Traceback" not in out.read_text()
