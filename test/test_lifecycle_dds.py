@@ -419,9 +419,12 @@ def test_bringup_for_a_real_vessel_in_a_namespace(tmp_path: Path) -> None:
             p.spin_until(lambda: "is configured and inactive" in out.read_text()
                          or proc.poll() is not None, 120, "the stack configured")
             assert proc.poll() is None, out.read_text()
-            nodes = {f"{ns.rstrip('/')}/{n}" for n, ns in
-                     p.node.get_node_names_and_namespaces()}
-            assert {"/usv1/usv_controller", "/usv1/usv_trajectory"} <= nodes, nodes
+            def graph() -> set[str]:
+                return {f"{ns.rstrip('/')}/{n}" for n, ns in
+                        p.node.get_node_names_and_namespaces()}
+            p.spin_until(lambda: {"/usv1/usv_controller", "/usv1/usv_trajectory"} <= graph(),
+                         60, "the stack's nodes in this probe's graph")
+            nodes = graph()
             assert not any("usv_simulator" in n for n in nodes), nodes
             assert not any(n.startswith("/usv_") for n in nodes), nodes  # all namespaced
             got = lifecycle("get", "/usv1/usv_controller")

@@ -30,6 +30,10 @@ class LifecycleError(RuntimeError):
     """A lifecycle service is missing or refused a transition."""
 
 
+#: Seconds after which an unanswered lifecycle query is sent again.
+_RESEND_S = 3.0
+
+
 class LifecycleClient:
     """Calls the lifecycle services of other nodes.
 
@@ -90,10 +94,19 @@ class LifecycleClient:
                 raise LifecycleError(f"{node}: no {service} service after {self.timeout_s:g} s "
                                      "(is it a managed node, on this ROS_DOMAIN_ID?)")
             self._spin_once(0.05)
+        # a server that has not yet matched this client's response reader drops its answer:
+        # a query (get_state, get_available_transitions) is sent again every few seconds; a
+        # transition, which is not idempotent, only once
+        resend_s = None if service == "change_state" else _RESEND_S
         future = client.call_async(request)
+        sent = time.monotonic()
         while not future.done():
-            if time.monotonic() > deadline:
+            now = time.monotonic()
+            if now > deadline:
                 raise LifecycleError(f"{node}: {service} did not answer in {self.timeout_s:g} s")
+            if resend_s is not None and now - sent > resend_s:
+                client.remove_pending_request(future)
+                future, sent = client.call_async(request), now
             self._spin_once(0.05)
         return future.result()
 
