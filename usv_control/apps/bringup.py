@@ -71,7 +71,11 @@ def lockstep_overrides(rate_hz: float, recorded: bool) -> dict[str, dict[str, st
     """
     out = {"usv_trajectory": {"start_at_now": "false", "start_time_s": "0.0"},
            # a stalled loop (a loaded machine) is waited for: no wall-clock timeout acts
-           "usv_controller": {"trigger": "odometry", "achieved_wrench_timeout_s": "60.0"},
+           "usv_controller": {"trigger": "odometry", "achieved_wrench_timeout_s": "60.0",
+                              # a first command sent before the simulator's subscription is
+                              # matched is lost, and the re-published state is a duplicate
+                              # the controller does not answer again: the loop would stall
+                              "min_command_subscribers": "1"},
            "usv_simulator": {"mode": "lockstep", "odom_rate_hz": repr(float(rate_hz)),
                              "watchdog_s": repr(LOCKSTEP_WATCHDOG_S)}}
     if recorded:

@@ -41,6 +41,7 @@ from usv_control.analysis.metrics import compute_metrics
 from usv_control.analysis.sensing_study import SensingSpec
 from usv_control.apps.bringup import (
     LOCKSTEP_WATCHDOG_S,
+    RECORDED_LOCKSTEP_GATES,
     NodeSpec,
     ProcessGroup,
     ros_environment,
@@ -116,6 +117,9 @@ def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
         for key in ("min_command_publishers", "max_catch_up_periods"):
             sim.pop(key, None)
         obs.update({"publish_on": "clock"})
+        # the first command only once the simulator and the recorder hear it (else it is lost
+        # and the loop stalls on a state the controller has answered)
+        ctrl.update({k: int(v) for k, v in RECORDED_LOCKSTEP_GATES["usv_controller"].items()})
     traj = section("usv_trajectory")
     traj.update({"start_at_now": False, "start_time_s": 0.0, "use_sim_time": True,
                  "horizon_s": max(float(traj.get("horizon_s", 70.0)), duration_s + 5.0)})
