@@ -117,9 +117,12 @@ def params_document(scenario_file: Path, spec: SensingSpec, controller: str,
         for key in ("min_command_publishers", "max_catch_up_periods"):
             sim.pop(key, None)
         obs.update({"publish_on": "clock"})
-        # the first command only once the simulator and the recorder hear it (else it is lost
-        # and the loop stalls on a state the controller has answered)
+        # the first command only once every cmd_wrench subscriber of the loop hears it: the
+        # simulator, the recorder and (its model input) the observer; a command sent before
+        # the simulator is matched is lost, and the loop stalls on a state already answered
         ctrl.update({k: int(v) for k, v in RECORDED_LOCKSTEP_GATES["usv_controller"].items()})
+        if str(obs.get("wrench_input", "cmd_wrench")) == "cmd_wrench":
+            ctrl["min_command_subscribers"] += 1
     traj = section("usv_trajectory")
     traj.update({"start_at_now": False, "start_time_s": 0.0, "use_sim_time": True,
                  "horizon_s": max(float(traj.get("horizon_s", 70.0)), duration_s + 5.0)})
