@@ -62,6 +62,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 
 from usv_control.analysis.actuated import capability
@@ -122,7 +123,9 @@ class AllocatorNode(ManagedNode):
         self.counters = {"requests": 0, "feasible": 0, "infeasible": 0, "refused": 0,
                          "timeouts": 0, "commands": 0, "invalid_odometry": 0, "activations": 0,
                          "stale_odometry": 0, "fault_reports": 0, "invalid_faults": 0,
-                         "held_requests": 0, "skipped_states": 0}
+                         "held_requests": 0, "skipped_states": 0, "held_outputs": 0}
+        self._pending: tuple | None = None  # lockstep: an output held until it can be heard
+        self._flush_timer = None
         self._lockstep = False
         self._states: deque[tuple[int, float]] = deque()  # lockstep: (stamp ns, u) unanswered
         self._requests: deque[Wrench] = deque()  # lockstep: requests waiting for their state
@@ -240,6 +243,10 @@ class AllocatorNode(ManagedNode):
         self._wrench_sub = self.create_subscription(Wrench, "cmd_wrench", self._on_wrench,
                                                     COMMAND_QOS)
         self._timeout_timer = self.create_timer(self.config.rate_window_s, self._on_timer)
+        self._pending = None
+        if self._lockstep:  # on the wall clock: /clock stands still while the loop waits
+            self._flush_timer = self.create_timer(0.01, self._flush_pending,
+                                                  clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._status = ("active: waiting for wrench requests", DiagnosticStatus.OK)
         self.get_logger().info("active: allocating cmd_wrench to actuator_commands")
 
@@ -248,13 +255,17 @@ class AllocatorNode(ManagedNode):
         if self._timeout_timer is not None:
             self.destroy_timer(self._timeout_timer)
             self._timeout_timer = None
+        if self._flush_timer is not None:
+            self.destroy_timer(self._flush_timer)
+            self._flush_timer = None
+        self._pending = None
         if self._wrench_sub is not None:
             self.destroy_subscription(self._wrench_sub)
             self._wrench_sub = None
 
     def _deactivate(self) -> None:
         self._stop_commanding()
-        self._publish(_ZERO5.copy(), self._now())  # the last command: zero
+        self._publish(_ZERO5.copy(), self._now(), hold=False)  # the last command: zero
         self._status = ("inactive: commanding nothing", DiagnosticStatus.OK)
         self.get_logger().info("stopped commanding: zero actuator command sent")
 
@@ -389,10 +400,18 @@ class AllocatorNode(ManagedNode):
         self._publish(np.clip(0.0, self._command - step, self._command + step), now)
 
     def _publish(self, command: np.ndarray, now: float,
-                 achieved: np.ndarray | None = None, u: float | None = None) -> None:
+                 achieved: np.ndarray | None = None, u: float | None = None,
+                 hold: bool = True) -> None:
         """Send ``command`` (first: a lockstep vessel waits for it) and its achieved wrench."""
         if achieved is None:
             achieved = self._model.wrench(command, self._u if u is None else u)
+        if hold and self._lockstep and not self._heard():
+            # a command sent before the simulator's subscription is matched is lost, and the
+            # lockstep loop would stall on a state already answered: hold it (_flush_pending)
+            if self._pending is None:
+                self.counters["held_outputs"] += 1
+            self._pending = (command, now, achieved, u)
+            return
         stamp = max(now, 0.0)
         self._cmd_pub.publish(joint_state_from_actuators(command, stamp,
                                                          convention=self._frames))
@@ -402,6 +421,17 @@ class AllocatorNode(ManagedNode):
         self._command = np.array(command, dtype=float)
         self._last_command_time = now
         self.counters["commands"] += 1
+
+    def _heard(self) -> bool:
+        """Every actuator_commands subscriber the graph knows is matched (and at least one)."""
+        known = self.count_subscribers(self._cmd_pub.topic_name)
+        return self._cmd_pub.get_subscription_count() >= max(1, known)
+
+    def _flush_pending(self) -> None:
+        """Steady timer: send the held lockstep output once it can be heard."""
+        if self._pending is not None and self._active and self._heard():
+            pending, self._pending = self._pending, None
+            self._publish(*pending)
 
     # ------------------------------------------------------------------ diagnostics
 
