@@ -33,6 +33,7 @@ test: venv
 # docs/nodes.md's parameter tables from the nodes' declarations (the suite checks they are current).
 docs: venv
 	$(BIN)/python -m usv_control.config.doc_tables docs/nodes.md
+	$(BIN)/python -m usv_control.viz.layouts
 
 bench: venv
 	$(BIN)/python bench/bench_core.py

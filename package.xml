@@ -21,6 +21,7 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
@@ -28,7 +29,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- No rosdep key: rosbags, mcap, mcap-ros2-support, daqp, optuna, casadi (the README's
+  <!-- No rosdep key: rosbags, mcap, mcap-ros2-support, daqp, optuna, casadi,
+       foxglove-sdk (the README's
        pip line; test/test_package_xml.py keeps both lists complete) -->
 
   <test_depend>python3-pytest</test_depend>

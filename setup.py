@@ -22,6 +22,7 @@ setup(
         (f"share/{PACKAGE}/config/scenarios", glob("config/scenarios/*.yaml")),
         (f"share/{PACKAGE}/config/vessels", glob("config/vessels/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
+        (f"share/{PACKAGE}/layouts", glob("layouts/*")),
     ],
     python_requires=">=3.10",
     install_requires=[
@@ -35,6 +36,7 @@ setup(
         "rosbags>=0.11.9",
         "mcap>=1.1",
         "mcap-ros2-support>=0.5",
+        "foxglove-sdk>=0.30",  # usv_foxglove, the live view; its layouts
     ],
     extras_require={
         "ros-wheels": [
@@ -42,7 +44,8 @@ setup(
             "ros-jazzy-common-interfaces==5.3.6",
             "ros-jazzy-rmw-fastrtps-cpp==8.4.3",
         ],
-        "dev": ["pytest>=8", "ruff>=0.5"],
+        # websockets: the test's own client of the live view
+        "dev": ["pytest>=8", "ruff>=0.5", "websockets>=13"],
         "parquet": ["pyarrow>=14"],
         "study-dask": ["distributed>=2024.1"],  # usv study ... --scheduler tcp://HOST:PORT
     },
@@ -61,6 +64,7 @@ setup(
             "usv_allocator = usv_control.nodes.allocator:main",
             "usv_observer = usv_control.nodes.observer:main",
             "usv_excite = usv_control.nodes.excite:main",
+            "usv_foxglove = usv_control.nodes.foxglove:main",
         ],
     },
 )

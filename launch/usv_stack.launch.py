@@ -2,7 +2,8 @@
 
     ros2 launch usv_control usv_stack.launch.py [scenario:=/path/paper.yaml] \
         [namespace:=usv1] [controller:=rbf_ftfosmc] [simulate:=true] [record:=false] \
-        [activate:=true] [observer:=false] [actuators:=false]
+        [activate:=true] [observer:=false] [actuators:=false] [foxglove:=false] \
+        [foxglove_port:=8765]
 
 ``simulate:=false`` leaves the simulator out so a real vessel driver (publishing
 ``nav_msgs/Odometry`` on ``odom`` and accepting ``geometry_msgs/Wrench`` on ``cmd_wrench``)
@@ -17,6 +18,8 @@ the thrust allocator ``usv_allocator`` (``cmd_wrench`` -> ``sensor_msgs/JointSta
 its ``actuators`` input mode; with ``simulate:=false`` a thruster-level vessel driver takes
 ``actuator_commands`` instead. Without ``ros2 launch`` (PyPI wheels) use ``usv bringup``
 instead, which does the same (the allocator for a scenario with a ``usv_allocator`` section).
+``foxglove:=true`` adds the live view ``usv_foxglove`` (Foxglove WebSocket on
+127.0.0.1:``foxglove_port``; docs/live_view.md).
 """
 
 import os
@@ -59,6 +62,11 @@ def generate_launch_description() -> LaunchDescription:
         DeclareLaunchArgument("actuators", default_value="false",
                               description="thrust allocation to the actuators (usv_allocator; "
                               "the simulator in its actuators input mode)"),
+        DeclareLaunchArgument("foxglove", default_value="false",
+                              description="start usv_foxglove, the live view (Foxglove "
+                              "WebSocket, this computer only)"),
+        DeclareLaunchArgument("foxglove_port", default_value="8765",
+                              description="TCP port of the live view"),
     ]
     # managed: launch drives the transitions, whatever autostart the scenario file sets
     controller = LifecycleNode(
@@ -112,6 +120,10 @@ def generate_launch_description() -> LaunchDescription:
         Node(package="usv_control", executable="usv_recorder", name="usv_recorder",
              namespace=namespace, output="screen",
              condition=IfCondition(LaunchConfiguration("record"))),
+        Node(package="usv_control", executable="usv_foxglove", name="usv_foxglove",
+             namespace=namespace, output="screen",
+             parameters=[scenario, {"port": LaunchConfiguration("foxglove_port")}],
+             condition=IfCondition(LaunchConfiguration("foxglove"))),
     ]
     return LaunchDescription(args + [activate, activate_allocator] + nodes
                              + [configure, configure_allocator])

@@ -19,10 +19,10 @@ import pytest
 from rostest import REPO, node_command, probe, processes, ros_env
 
 EXECUTABLES = ("usv_simulator", "usv_controller", "usv_trajectory", "usv_recorder",
-               "usv_observer", "usv_allocator", "usv_excite")
+               "usv_observer", "usv_allocator", "usv_excite", "usv_foxglove")
 #: Started on their own, not by the stack's launch file (the identification manoeuvre).
 NOT_LAUNCHED = {"usv_excite"}
-SOURCES = ("usv_control", "usv_sim", "usv_msgs_py", "config", "launch", "resource",
+SOURCES = ("usv_control", "usv_sim", "usv_msgs_py", "config", "launch", "layouts", "resource",
            "package.xml", "setup.py", "setup.cfg")
 
 
@@ -68,6 +68,8 @@ def test_colcon_installs_every_executable_and_the_index(colcon_install: Path) ->
     assert (prefix / "share" / "usv_control" / "config" / "vessels" /
             "shoebox_24kg.yaml").is_file()
     assert (prefix / "share" / "usv_control" / "launch" / "usv_stack.launch.py").is_file()
+    for layout in ("usv_control.foxglove.json", "usv_control.plotjuggler.xml"):
+        assert (prefix / "share" / "usv_control" / "layouts" / layout).is_file()
 
 
 def test_node_starts_through_get_package_prefix(colcon_install: Path, tmp_path: Path) -> None:

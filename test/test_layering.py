@@ -18,7 +18,8 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("usv_control", "usv_sim", "usv_msgs_py")
-LAYERS = ("params", "control", "estimation", "analysis", "config", "studies", "bags", "nodes",
+LAYERS = ("params", "control", "estimation", "analysis", "config", "studies", "bags", "viz",
+          "nodes",
           "apps")
 CORE = {"params", "control", "estimation", "analysis", "config", "studies"}
 #: Top-level modules that belong to ROS (client library, message packages, bag-type support).

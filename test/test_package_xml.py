@@ -17,7 +17,8 @@ ROSDEP_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "pyth
                "matplotlib": "python3-matplotlib"}
 #: Python libraries without one: the README's pip line must name them (pip names).
 PIP_ONLY = {"rosbags": "rosbags", "mcap": "mcap", "daqp": "daqp", "optuna": "optuna",
-            "casadi": "casadi", "pyarrow": "pyarrow", "distributed": "distributed"}
+            "casadi": "casadi", "pyarrow": "pyarrow", "distributed": "distributed",
+            "foxglove": "foxglove-sdk"}
 OWN = {"usv_control", "usv_msgs_py", "usv_sim"}
 
 

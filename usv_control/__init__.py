@@ -11,6 +11,8 @@ draws it):
 * ``config``    the typed schema of the YAML files in ``config/`` (nodes and scenarios);
 * ``studies``   studies over many closed-loop runs, one subpackage each (``tuning``: usv tune);
 * ``bags``      rosbag2/MCAP I/O, info, analysis from bags, export, replay;
+* ``viz``       the live view's rules (served topics, display decimation, schemas), the hull
+  outline and the shipped Foxglove / PlotJuggler layouts;
 * ``nodes``     the ROS 2 nodes (thin: messages and parameters around the core);
 * ``apps``      the ``usv`` command line: experiment, bringup, demo.
 

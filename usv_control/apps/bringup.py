@@ -37,6 +37,7 @@ NODE_MODULES = {
     "usv_allocator": "usv_control.nodes.allocator",
     "usv_observer": "usv_control.nodes.observer",
     "usv_excite": "usv_control.nodes.excite",
+    "usv_foxglove": "usv_control.nodes.foxglove",
 }
 #: Managed (lifecycle) nodes: ``usv bringup`` takes them through their transitions, in this
 #: order (the actuators last). ``usv_allocator`` runs only for a scenario with a
@@ -380,6 +381,18 @@ def _has_section(scenario: Path, node: str) -> bool:
     return isinstance(doc, dict) and node in doc
 
 
+def _sim_mode(scenario: Path, overrides: Mapping[str, str]) -> tuple[str, bool]:
+    """The simulator's mode in this run and whether it publishes ``/clock``."""
+    from usv_control.config.scenario import load_scenario
+
+    try:
+        node = load_scenario(scenario).simulator_node
+    except (OSError, ValueError):
+        return overrides.get("mode", "realtime"), False  # the simulator reports the file
+    mode = overrides.get("mode", node.mode.value)
+    return mode, mode == "lockstep" or node.publish_clock
+
+
 def _sensor_on(scenario: Path) -> bool:
     """True when the file's simulator has its sensor model on (``sensor.enabled: true``)."""
     import yaml
@@ -436,7 +449,8 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
                 record: Path | None = None, mode: str | None = None,
                 duration_s: float | None = None, localhost: bool = True,
                 log_dir: Path | None = None, echo: Callable[[str], None] | None = print,
-                poll_s: float = 0.05, activate: bool = True, simulate: bool = True) -> int:
+                poll_s: float = 0.05, activate: bool = True, simulate: bool = True,
+                foxglove_port: int | None = None) -> int:
     """Run simulator, controller, trajectory (and a recorder) until stopped or a node dies.
 
     ``usv_observer`` runs too when the file has its section and the simulator's sensor model is
@@ -460,6 +474,8 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
         activate: Activate the managed nodes after configuring them.
         simulate: Start the simulator (False: a vessel driver publishes ``odom`` and takes
             ``cmd_wrench`` instead).
+        foxglove_port: Also run the live view (``usv_foxglove``) on this port (0: any free
+            one, logged), on the simulator's ``/clock`` when it publishes one.
 
     Returns:
         0 when stopped by a signal or when the simulation reached ``duration_s``; 1 when a
@@ -503,6 +519,11 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
             raise ValueError("--mode and --duration drive the simulator; not with "
                              "--no-simulator")
         del overrides["usv_simulator"]
+    sim_mode, sim_clock = _sim_mode(scenario, overrides.get("usv_simulator", {}))
+    if foxglove_port is not None:
+        overrides["usv_foxglove"] = {"port": str(int(foxglove_port))}
+        if simulate and sim_clock:
+            overrides["usv_foxglove"]["use_sim_time"] = "true"
     managed = [_qualified(n, namespace) for n in MANAGED_NODES if n in overrides]
     node_params = namespaced_params_file(scenario, namespace, log_dir)
     say = echo or (lambda _line: None)
@@ -513,29 +534,54 @@ def run_bringup(scenario: Path, *, domain: int | None = None, namespace: str | N
             group.start(NodeSpec("usv_recorder", overrides={
                 "output": str(record)},
                 namespace=namespace))
-        for node, params in overrides.items():
-            group.start(NodeSpec(node, node_params, params, namespace))
+        # lockstep: simulated time starts once the managed nodes are through their
+        # transitions, so the first state is answered by an armed stack (a command sent to an
+        # allocator not yet active is lost, and the loop would stall on it)
+        held = [NodeSpec(node, node_params, params, namespace)
+                for node, params in overrides.items()]
+        later = [spec for spec in held if spec.node == "usv_simulator" and
+                 sim_mode == "lockstep" and managed]
+        for spec in held:
+            if spec not in later:
+                group.start(spec)
         driver = _LifecycleDriver(managed, activate, env, log_dir, say)
-        while True:
-            if signals:
-                say("usv bringup: stopping (signal)")
-                driver.stop()
-                group.stop()
-                return 0
-            if driver.poll() is False:
-                say("usv bringup: a managed node refused a transition; stopping the nodes")
-                group.stop()
-                return 1
-            exited = group.exited()
-            failed = {n: c for n, c in exited.items() if c != 0}
-            if failed:
-                say(f"usv bringup: node(s) died: {failed}; stopping the rest")
-                group.stop()
-                return 1
-            group.follow()
-            if "usv_simulator" in exited:  # reached stop_after_s
-                say("usv bringup: simulation finished; stopping the nodes")
-                codes = group.stop()
-                bad = {n: c for n, c in codes.items() if c not in (0, None)}
-                return 1 if bad else 0
-            time.sleep(poll_s)
+        try:
+            return _supervise(group, driver, signals, say, poll_s, later)
+        finally:
+            driver.stop()  # an orphan would take the next run's nodes through transitions
+
+
+def _supervise(group: ProcessGroup, driver: _LifecycleDriver, signals: list[int],
+               say: Callable[[str], None], poll_s: float, later: list[NodeSpec]) -> int:
+    """Watch the nodes until a signal, a refused transition, a death or the simulation's end.
+
+    ``later`` are started once the lifecycle driver is done.
+    """
+    while True:
+        if signals:
+            say("usv bringup: stopping (signal)")
+            driver.stop()
+            group.stop()
+            return 0
+        done = driver.poll()
+        if done is False:
+            say("usv bringup: a managed node refused a transition; stopping the nodes")
+            group.stop()
+            return 1
+        if done and later:
+            for spec in later:
+                group.start(spec)
+            later = []
+        exited = group.exited()
+        failed = {n: c for n, c in exited.items() if c != 0}
+        if failed:
+            say(f"usv bringup: node(s) died: {failed}; stopping the rest")
+            group.stop()
+            return 1
+        group.follow()
+        if "usv_simulator" in exited:  # reached stop_after_s
+            say("usv bringup: simulation finished; stopping the nodes")
+            codes = group.stop()
+            bad = {n: c for n, c in codes.items() if c not in (0, None)}
+            return 1 if bad else 0
+        time.sleep(poll_s)

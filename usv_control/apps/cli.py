@@ -59,7 +59,8 @@ def _bringup(args: argparse.Namespace) -> int:
                        record=Path(args.record) if args.record else None, mode=args.mode,
                        duration_s=args.duration, localhost=not args.subnet,
                        log_dir=Path(args.log_dir), echo=None if args.quiet else print,
-                       activate=not args.no_activate, simulate=not args.no_simulator)
+                       activate=not args.no_activate, simulate=not args.no_simulator,
+                       foxglove_port=args.foxglove)
 
 
 def _bag_info(args: argparse.Namespace) -> int:
@@ -208,6 +209,9 @@ def build_parser() -> argparse.ArgumentParser:
                     "cmd_wrench")
     up.add_argument("--no-activate", action="store_true",
                     help="configure the managed nodes but leave them inactive (no thrust)")
+    up.add_argument("--foxglove", type=int, nargs="?", const=8765, default=None,
+                    metavar="PORT", help="also serve the live view to Foxglove on "
+                    "ws://127.0.0.1:PORT (default port 8765)")
     up.set_defaults(func=_bringup)
 
     from usv_control.apps.lifecycle import build_parser as lifecycle_parser

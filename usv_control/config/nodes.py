@@ -41,11 +41,12 @@ __all__ = [
     "InputMode", "actuators_from_values", "allocator_param_specs", "allocator_settings",
     "simulator_actuator_param_specs",
     "EKF_PREFIX", "FAULT_PREFIX", "SENSOR_PREFIX", "ControllerNodeConfig", "MeasurementInput",
-    "ExciteNodeConfig", "ObserverNodeConfig", "PublishOn", "excite_param_specs",
+    "ExciteNodeConfig", "FoxgloveNodeConfig", "ObserverNodeConfig", "PublishOn",
+    "excite_param_specs",
     "NODE_PARAMETERS", "ROS_BUILTIN_PARAMETERS", "SHAPES", "SimMode",
     "SimulatorConfig", "SimulatorNodeConfig", "TrajectoryConfig", "TrajectoryNodeConfig",
     "Trigger", "WrenchInput", "controller_node_param_specs", "make_reference",
-    "fault_from_values", "observer_param_specs", "sensor_from_values",
+    "fault_from_values", "foxglove_param_specs", "observer_param_specs", "sensor_from_values",
     "simulator_fault_param_specs", "simulator_node_param_specs", "simulator_param_specs",
     "simulator_sensor_param_specs", "split_build", "trajectory_param_specs",
 ]
@@ -146,7 +147,8 @@ class ControllerNodeConfig:
     diagnostics_decimation: int = param(1, "publish controller/* vectors every n-th step",
                                         1, 10000)
     min_command_subscribers: int = param(0, "send the first command only when cmd_wrench has "
-                                         "this many subscribers (vessel, recorder)", 0, 100)
+                                         "this many subscribers (vessel, recorder), all that "
+                                         "the graph knows matched (lockstep)", 0, 100)
     min_diagnostics_subscribers: int = param(0, "and when every controller/* topic has this "
                                              "many", 0, 100)
     autostart: bool = param(False, "configure and activate at start (simulation); false on a "
@@ -368,6 +370,36 @@ class ExciteNodeConfig:
 def excite_param_specs() -> list[ParamSpec]:
     """Declarations of every ``usv_excite`` parameter (the manoeuvre and the node)."""
     return specs_of(ExcitationConfig) + specs_of(ExciteNodeConfig)
+
+
+@dataclass(frozen=True)
+class FoxgloveNodeConfig:
+    """Settings of the live view (section ``usv_foxglove``): a Foxglove WebSocket server."""
+
+    host: str = param("127.0.0.1", "address the server binds (default: this computer only; "
+                      "reach a robot through an SSH tunnel, docs/live_view.md)")
+    port: int = param(8765, "TCP port of the server (0 = any free port, logged)", 0, 65535)
+    topic_whitelist: str = param(".*", "regular expression of the topics served (full "
+                                 "match); hidden topics and /rosout only when named")
+    max_rate_hz: float = param(30.0, "display rate: the newest message of each watched "
+                               "topic is sent at most this often [Hz, wall] (0 = every "
+                               "message; the bag is never decimated)", 0.0, 1e4)
+    discovery_period_s: float = param(0.5, "how often new topics are looked for [s, wall]",
+                                      0.01, 60.0)
+    queue_depth: int = param(10, "keep-last depth of each subscription", 1, 10000)
+    hull_marker: bool = param(True, "draw the vessel: a hull outline marker at its pose")
+    hull_pose_topic: str = param("odom", "nav_msgs/Odometry the hull marker follows")
+    hull_marker_topic: str = param("hull_marker", "topic of the visualization_msgs/Marker "
+                                   "hull outline (also served to Foxglove)")
+    hull_rate_hz: float = param(10.0, "hull markers a second at most [Hz, wall]", 0.1, 1000.0)
+    hull_length_m: float = param(1.255, "hull length overall [m] (CyberShip II)", 0.0, 1e3,
+                                 open_low=True)
+    hull_beam_m: float = param(0.29, "hull beam [m] (CyberShip II)", 0.0, 1e3, open_low=True)
+
+
+def foxglove_param_specs() -> list[ParamSpec]:
+    """Declarations of every ``usv_foxglove`` parameter."""
+    return specs_of(FoxgloveNodeConfig)
 
 
 def controller_node_param_specs() -> list[ParamSpec]:
@@ -637,4 +669,5 @@ NODE_PARAMETERS: dict[str, Callable[[], list[ParamSpec]]] = {
     "usv_trajectory": trajectory_param_specs,
     "usv_excite": excite_param_specs,
     "usv_controller": controller_node_param_specs,
+    "usv_foxglove": foxglove_param_specs,
 }
