@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import sys
 import threading
+from collections.abc import Callable
 from typing import Any
 
 import foxglove
@@ -215,9 +216,8 @@ class FoxgloveNode(Node):
                     msg_class, topic, _never, _newest_only(subscription_profile(choice)),
                     raw=True)
             else:
-                channel = self._channels[topic]
                 self._taps[topic] = self.create_subscription(
-                    msg_class, topic, lambda data, c=channel: self._log(c, data),
+                    msg_class, topic, self._forwarder(self._channels[topic]),
                     subscription_profile(choice), raw=True)
         if self._hull_topic is not None:
             wanted = self._hull_topic in watched or self._hull_pub.get_subscription_count() > 0
@@ -228,6 +228,13 @@ class FoxgloveNode(Node):
             elif not wanted and self._hull_tap is not None:
                 self._sampler.destroy_subscription(self._hull_tap)
                 self._hull_tap = None
+
+    def _forwarder(self, channel: Channel) -> Callable[[bytes], None]:
+        """Callback sending every message of a topic (``max_rate_hz: 0``)."""
+        def forward(data: bytes) -> None:
+            self._log(channel, data)
+
+        return forward
 
     def _sample(self) -> None:
         """Display timer: send the newest message of each watched topic, if a new one came."""

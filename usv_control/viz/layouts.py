@@ -155,7 +155,8 @@ def _pretty(text: str) -> str:
 def plotjuggler_layout() -> str:
     """The PlotJuggler layout (XML text): one tab per :data:`PLOTS` tab, plots stacked."""
     root = ET.Element("root")
-    widget = ET.SubElement(root, "tabbed_widget", name="Main Window", parent="main_window")
+    widget = ET.SubElement(root, "tabbed_widget", {"name": "Main Window",
+                                                   "parent": "main_window"})
     tabs: dict[str, list[tuple[str, tuple[Series, ...]]]] = {}
     for tab, title, series in PLOTS:
         tabs.setdefault(tab, []).append((title, series))
