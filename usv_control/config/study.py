@@ -272,7 +272,7 @@ def _sweep(scenario: Scenario, raw: Mapping[str, Any], factors_override: tuple |
                 gains_new = dataclasses.replace(base.ftfosmc, **scaled)
             except ValueError as exc:
                 raise ParamError(f"{where}sweep.factors: {gain} x {factor:g}: {exc}") from None
-            config = dataclasses.replace(base, ftfosmc=gains_new)
+            config = base.with_section("ftfosmc", gains_new)
             points.append(SweepPoint(f"{gain} x{factor:.3g}", gain, float(factor), config,
                                      scaled[names[0]], horizon(config)))
     return kind, points, int(v.get("starts", 100)), shortest

@@ -23,6 +23,7 @@ import abc
 import enum
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -373,6 +374,18 @@ class TrackingController(abc.ABC):
             adapt_signal = self._back_calculated(adapt_signal)
         self.estimator.adapt(h, adapt_signal, self._aw_frozen)
         return f_hat
+
+    @classmethod
+    def from_config(cls, config: Any, dt: float, model: CyberShip2Params,
+                    batch: int | None, exact: bool) -> TrackingController:
+        """Build the law from a :class:`~usv_control.control.controllers.ControllerConfig`.
+
+        The one constructor signature of the registry (``registry.LAWS``): each law reads its
+        own sections of ``config`` (e.g. ``config.ftfosmc``) and ``config.common`` /
+        ``config.rbf``; ``model`` is the nominal model, ``batch`` and ``exact`` as in the
+        constructor.
+        """
+        raise NotImplementedError(f"{cls.__name__} defines no from_config")
 
     @abc.abstractmethod
     def _reset(self) -> None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -124,6 +125,13 @@ class Ftfosmc(TrackingController):
     """
 
     name = "ftfosmc"
+
+    @classmethod
+    def from_config(cls, config: Any, dt: float, model: CyberShip2Params,
+                    batch: int | None, exact: bool) -> Ftfosmc:
+        """Sections ``ftfosmc`` and ``ftfosmc_options`` (see the registry)."""
+        return cls(dt, config.ftfosmc, config.ftfosmc_options, config.common, model,
+                   config.rbf, batch, exact)
 
     def __init__(self, dt: float, gains: FtfosmcGains | None = None,
                  options: FtfosmcOptions | None = None, common: CommonOptions | None = None,

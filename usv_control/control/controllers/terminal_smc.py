@@ -16,6 +16,7 @@ textbook choices). Table 3's integer pairs give the same exponents for both
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -120,6 +121,12 @@ class Afntsmc(_TerminalSmc):
 
     name = "afntsmc"
 
+    @classmethod
+    def from_config(cls, config: Any, dt: float, model: CyberShip2Params,
+                    batch: int | None, exact: bool) -> Afntsmc:
+        """Section ``afntsmc`` (see the registry)."""
+        return cls(dt, config.afntsmc, config.common, model, config.rbf, batch, exact)
+
     def __init__(self, dt: float, gains: AfntsmcGains | None = None,
                  common: CommonOptions | None = None, model: CyberShip2Params | None = None,
                  rbf: RbfConfig | None = None, batch: int | None = None,
@@ -154,6 +161,12 @@ class Nftsmc(_TerminalSmc):
     """Non-singular fixed-time terminal SMC (baseline, docs/paper.md#nftsmc)."""
 
     name = "nftsmc"
+
+    @classmethod
+    def from_config(cls, config: Any, dt: float, model: CyberShip2Params,
+                    batch: int | None, exact: bool) -> Nftsmc:
+        """Section ``nftsmc`` (see the registry)."""
+        return cls(dt, config.nftsmc, config.common, model, config.rbf, batch, exact)
 
     def __init__(self, dt: float, gains: NftsmcGains | None = None,
                  common: CommonOptions | None = None, model: CyberShip2Params | None = None,

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from usv_control.control.controllers import ControllerConfig, controller_param_specs
+from usv_control.control.controllers.registry import law
 from usv_control.params import ParamError, ParamSpec
 
 __all__ = ["DEFAULT_PARAMETERS", "Dimension", "config_value", "default_parameters",
@@ -36,10 +37,10 @@ DEFAULT_PARAMETERS: dict[str, tuple[str, ...]] = {
                "nftsmc.D", "nftsmc.h"),
 }
 
-#: Sections of the parameters each law reads (the common options are read by every law).
-_SECTIONS = {"rbf_ftfosmc": ("ftfosmc", "ftfosmc_options", "rbf"),
-             "ftfosmc": ("ftfosmc", "ftfosmc_options", "rbf"),
-             "afntsmc": ("afntsmc", "rbf"), "nftsmc": ("nftsmc", "rbf")}
+
+def _sections(kind: str) -> tuple[str, ...]:
+    """Sections of the parameters ``kind`` reads (the common options are read by every law)."""
+    return (*law(kind).sections, "rbf")
 
 
 @dataclass(frozen=True)
@@ -101,7 +102,7 @@ def search_space(kind: str, base: ControllerConfig, names: Sequence[str],
             (a vector), or a range outside its declaration.
     """
     specs = {s.name: s for s in controller_param_specs()}
-    allowed = _SECTIONS[kind]
+    allowed = _sections(kind)
     if len(set(names)) != len(names):
         raise ParamError(f"{where}parameters: a name is listed twice")
     unknown = sorted(set(ranges) - set(names))
