@@ -5,7 +5,7 @@ writes one ``DIR/<run>.npz`` per run (t, eta, nu, tau, f_hat, error, surface, f_
 diverged). ``compare DIR`` runs them again with the current code and prints, per run and
 series, the largest absolute difference to the recording; ``--batch N`` runs each of them as
 a batch of ``N`` identical vessels and compares every vessel. Used to show that the batch
-refactoring kept the paper scenario's numbers (issue 12: ``<= 1e-9``).
+refactoring kept the paper scenario's numbers (``<= 1e-9``).
 
 Run: ``.venv/bin/python bench/batch_baseline.py record runs/batch_baseline`` (before a change),
 then ``... compare runs/batch_baseline``.

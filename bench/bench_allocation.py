@@ -19,7 +19,7 @@
   so results of different days (the machine's speed varies up to 6x) can be compared as ratios
   (``median_over_reference``).
 
-Targets (issue 9): median <= 500 us (5 % of a 100 Hz control period), also on a slow day; the
+Targets: median <= 500 us (5 % of a 100 Hz control period), also on a slow day; the
 actuated closed loop no more than 30 % slower than the body-wrench one (``slowdown`` <= 0.3).
 Run: ``.venv/bin/python bench/bench_allocation.py [--quick] [--duration S] [--repeats N]``.
 """

@@ -1,4 +1,4 @@
-"""Batched closed-loop throughput (issue 12); prints one JSON document on stdout.
+"""Batched closed-loop throughput; prints one JSON document on stdout.
 
 * ``reference_workload``: wall time of 10 000 single-vessel plant RK4 steps (with the eq. 48
   disturbance), measured before and after the batch runs. Divide any absolute figure by it (or

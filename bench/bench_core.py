@@ -9,7 +9,7 @@
 * ``plot_runs``: wall time of the comparison figures (``plot_runs``) of four such runs
   (63 001 samples each; every line decimated to at most ``MAX_POINTS`` points).
 
-Targets (issue 2): RBF-FTFOSMC step <= 50 us median with bounded operators, flat in history
+Targets: RBF-FTFOSMC step <= 50 us median with bounded operators, flat in history
 length; one offline paper run >= 20x real time. Run: ``make bench`` or
 ``.venv/bin/python bench/bench_core.py [--quick]``.
 """

@@ -15,8 +15,8 @@ a factor of two from one minute to the next).
 
 Each is measured with both executors the nodes can use (``$USV_EXECUTOR``: ``events``, the
 default, and ``single_threaded``), the echo pair always with the same executor as the nodes.
-Targets (issue 13): lockstep >= 0.9 x the echo floor; controller latency median <= 1.5 x the
-echo pair's.
+Targets (docs/performance.md): lockstep >= 0.9 x the echo floor; controller latency median
+<= 1.5 x the echo pair's.
 Discovery is restricted to localhost and every part runs on its own ROS domain (95-99).
 Run: ``make bench-dds`` or ``.venv/bin/python bench/bench_dds.py [--quick]``.
 """

@@ -8,7 +8,7 @@ every channel (C), so all three see the same machine load (a server nobody watch
 to nothing and costs less still). The rate is the simulator's own ``steps/s``
 (steps over the wall time since its first state, from its final log line).
 
-Target (issue: "the server costs the control loop less than 5 % of its step rate"): the median
+Target (the server costs the control loop less than 5 % of its step rate): the median
 rate of B at least 0.95 x that of A; C is reported beside it. Printed as one JSON document
 with the absolutes beside the ratios. Run: ``.venv/bin/python bench/bench_foxglove.py
 [--quick]`` (domain 77, localhost only).

@@ -5,7 +5,7 @@
   held out), every coefficient against the truth, the held-out free run; then RBF-FTFOSMC on
   ``config/scenarios/lab_vessel_feasible.yaml`` (its actuators, the disturbance they hold)
   offline with the identified model as
-  ``nominal_model`` against the true one: settling time and steady RMS (issue 21's target: the
+  ``nominal_model`` against the true one: settling time and steady RMS (the target: the
   same settling time within 10 %).
 * **The 60 kg box** (``config/vessels/box_60kg.yaml``, not CyberShip II): the documented
   sequence ``usv excite`` -> ``usv identify`` -> ``usv tune config/scenarios/box60.yaml`` ->

@@ -1,9 +1,9 @@
-"""Cost of taking in a reference path (issue 8); prints one JSON document on stdout.
+"""Cost of taking in a reference path; prints one JSON document on stdout.
 
 For paths of 100, 2 400 and 24 000 poses (a figure eight over 120 s, the form our trajectory
 node publishes, stamped at Unix times), each the median and the maximum [ms] of a few runs of:
 
-* ``message``: what the controller did before issue 8, on its control thread: rclpy's
+* ``message``: what the controller once did on its control thread: rclpy's
   conversion of the CDR sample into message objects (``deserialize_message``, what a
   non-raw subscription does) and :func:`usv_msgs_py.path.reference_from_path`;
 * ``cdr``: what it does now, on its intake thread:

@@ -16,7 +16,7 @@ The bags are made here: ``nav_msgs/Odometry`` (the stack's largest stream messag
 * ``bare_publish_loop``: the floor, ``bench/bare_publish.py``: the same bytes through the
   same publishers back to back (no schedule, no clock reads, no sleeps), without and with
   ``/clock``; ``as_fast_as_possible_over_bare`` is the replay's rate over it.
-* ``target_paced_at_0_9_of_bare`` (issue 13): the replay with ``--clock`` paced at 0.9 of the
+* ``target_paced_at_0_9_of_bare``: the replay with ``--clock`` paced at 0.9 of the
   bare loop's rate measured in this run; ``met`` if its median lateness and the median over
   its last 10 % are both <= 1 ms.
 * ``recorder``: a bag replayed as fast as possible into ``usv_recorder`` (queue depth and the

@@ -12,7 +12,7 @@ For each disturbance scale (calm water, and 0.45 of eq. 48, the largest those li
 the figure-eight: docs/practical.md#feasible-disturbance):
 
 * ``rms_planar_last_10s_m``: RMS of the planar ground-truth error over the last 10 s of the run
-  (issue 19's target: < 0.02 m in both conditions, 60 s runs);
+  (the target, docs/practical.md#targets: < 0.02 m in both conditions, 60 s runs);
 * ``max_abs_command``: the largest |X|, |Y|, |N| the controller published (must stay within
   the limits);
 * ``offline_rms_planar_last_10s_m``: the same figure from the offline sensed loop

@@ -255,7 +255,7 @@ def node_pids(domain: int, node: str | None = None) -> list[int]:
 def assert_within_limits(tau: Any, limits: Sequence[float], what: str = "command") -> None:
     """Every row of ``tau`` (N x 3, [X N, Y N, N N m]) within ``|tau_i| <= limits_i``.
 
-    Issue 22's rule for every test that reads commands back from a bag: nothing beyond the
+    The rule for every test that reads commands back from a bag: nothing beyond the
     configured limits is ever published (a limit of 0 or inf means unlimited).
     """
     import numpy as np

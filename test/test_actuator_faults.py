@@ -1,4 +1,4 @@
-"""Actuator faults (issue 22): the simulated unit, the allocator around it, the lap, the nodes.
+"""Actuator faults: the simulated unit, the allocator around it, the lap, the nodes.
 
 Expected values by hand from the servo law (first order, rate limit) and the capability table of
 docs/actuators.md; the lap against the 0.05 rad heading target; the nodes over DDS (domain 91,

@@ -1,4 +1,4 @@
-"""The thrust allocator and the simulator's actuator input mode over DDS (issue 9, part 3).
+"""The thrust allocator and the simulator's actuator input mode over DDS.
 
 Real processes on domains 100 and 101 (localhost discovery): ``usv_simulator`` in lockstep
 with ``input_mode: actuators`` and ``usv_allocator``; this test's probe plays the controller,

@@ -81,7 +81,8 @@ def test_the_suite_file_tracks_a_circle_on_a_marine_stack(tmp_path: Path) -> Non
     position, heading = circle_errors(ours)
     window = ours["t"] >= FROM_S
     assert position[0] == pytest.approx(math.hypot(0.5, 0.5))  # it did start off the path
-    # the target: within 0.25 m and 0.1 rad of the reference, commands in the limits
+    # the target (README "Your own vessel"): within 0.25 m and 0.1 rad of the reference,
+    # commands in the limits
     assert position[window].max() < 0.25 and heading[window].max() < 0.1
     assert_within_limits(ours["tau"], [2.0, 1.5, 0.5])
     assert np.abs(ours["tau"][:, 1]).max() == pytest.approx(1.5)  # the limit was reached

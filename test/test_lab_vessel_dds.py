@@ -1,4 +1,4 @@
-"""The lab vessel over DDS (issue 9): controller -> allocator -> actuated simulator in lockstep.
+"""The lab vessel over DDS: controller -> allocator -> actuated simulator in lockstep.
 
 Real processes (``usv demo``'s :func:`lockstep_run`: recorder, trajectory, controller,
 allocator, simulator) on domains 2 and 3 with localhost discovery; the bag read back must be

@@ -24,7 +24,7 @@ from usv_sim import SET_A, CyberShip2, PaperDisturbance
 from usv_sim.sensors import Sensor, SensorMode, SensorParams
 
 DT = 1e-3
-#: Motion capture in a basin: 50 Hz, 1 mm, 0.1 deg (the issue's nominal lab sensor).
+#: Motion capture in a basin: 50 Hz, 1 mm, 0.1 deg (the nominal lab sensor).
 LAB = SensorParams(rate_hz=50.0, mode=SensorMode.POSE, position_sigma_m=0.001,
                    heading_sigma_rad=math.radians(0.1), seed=3)
 #: GNSS-grade noise (2 cm, 0.5 deg) at 50 Hz: the noisy pose of the velocity test.

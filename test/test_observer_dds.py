@@ -501,10 +501,10 @@ def test_bad_measurements_are_counted_and_never_reach_the_estimate(tmp_path: Pat
 def test_without_the_gate_an_outlier_is_caught_by_the_plausibility_check(tmp_path: Path
                                                                          ) -> None:
     """The gate off (``ekf.outlier_probability: 0``): three 50 m jumps with a 1 mm covariance
-    are fused and pull the filter metres away, the issue's failure. The node's last line (the
-    plausibility check) must keep every such estimate off ``odom``: no published pose more than
-    0.5 m from the truth, each caught counted as implausible, the filter restarted, and valid
-    output going on afterwards."""
+    are fused and pull the filter metres away, the failure this guards against. The node's
+    last line (the plausibility check) must keep every such estimate off ``odom``: no published
+    pose more than 0.5 m from the truth, each caught counted as implausible, the filter
+    restarted, and valid output going on afterwards."""
     from diagnostic_msgs.msg import DiagnosticArray
     from geometry_msgs.msg import PoseWithCovarianceStamped
     from nav_msgs.msg import Odometry

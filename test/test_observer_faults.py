@@ -1,4 +1,4 @@
-"""The observer against sensor faults (issue 22): innovation gate, lost filter, plausibility.
+"""The observer against sensor faults: innovation gate, lost filter, plausibility.
 
 The gate is checked against a chi-square tail written out here (closed forms for 3 and 6 degrees
 of freedom) and against innovations computed by hand; the faults on the usv_sim plant under a

@@ -1,8 +1,7 @@
 """usv_control: fixed-time fractional-order sliding mode tracking for USVs on ROS 2.
 
-Layers, lowest first (each may import only those above it in this list and ``usv_sim``; from
-``bags`` on also ``usv_msgs_py``; ``test/test_layering.py`` enforces it, ``docs/architecture.md``
-draws it):
+Layers, lowest first (the rules between them are drawn in ``docs/architecture.md`` and checked
+by ``test/test_layering.py``):
 
 * ``params``    declared parameters (description, range) used by every layer;
 * ``control``   the laws: fractional operators, RBF estimator, controllers, references, bounds;
@@ -11,7 +10,7 @@ draws it):
 * ``config``    the typed schema of the YAML files in ``config/`` (nodes and scenarios);
 * ``studies``   studies over many closed-loop runs, one subpackage each (``tuning``: usv tune);
 * ``bags``      rosbag2/MCAP I/O, info, analysis from bags, export, replay;
-* ``viz``       the live view's rules (served topics, display decimation, schemas), the hull
+* ``viz``       the live view's rules (served topics, schemas), the hull
   outline and the shipped Foxglove / PlotJuggler layouts;
 * ``nodes``     the ROS 2 nodes (thin: messages and parameters around the core);
 * ``apps``      the ``usv`` command line: experiment, bringup, demo.

@@ -1,4 +1,13 @@
-"""usv_sim."""
+"""usv_sim: the plant, the 3-DOF model of a surface vessel and what acts on it (pure numpy).
+
+:mod:`~usv_sim.parameters` (CyberShip II's parameter sets, vessel files, the physical check),
+:mod:`~usv_sim.cybership2` (Fossen's model in NED / body FRD), :mod:`~usv_sim.kinematics`,
+:mod:`~usv_sim.disturbance` (the paper's eq. 48 disturbance), :mod:`~usv_sim.simulation` (RK4
+and the true lumped uncertainty), :mod:`~usv_sim.actuators` and :mod:`~usv_sim.actuated`
+(CyberShip II's propellers, bow thruster and rudders), :mod:`~usv_sim.sensors` (the
+measurement model) and :mod:`~usv_sim.faults` (actuator faults). It never imports
+``usv_control`` nor ``usv_msgs_py`` (test/test_layering.py).
+"""
 
 from usv_sim.actuators import (
     CS2_ACTUATORS,

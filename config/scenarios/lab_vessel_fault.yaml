@@ -1,4 +1,4 @@
-# The lab vessel loses its bow thruster mid-lap (issue 22): config/scenarios/lab_vessel.yaml's
+# The lab vessel loses its bow thruster mid-lap: config/scenarios/lab_vessel.yaml's
 # lap through the thrust allocator and the CyberShip II actuators, the laws' working settings,
 # and at t = 30 s the bow thruster is switched off (it runs down at its servo's pace). The
 # simulator, as the vessel's driver, reports the failed unit at once (actuator_faults); the

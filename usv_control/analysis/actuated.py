@@ -1,4 +1,4 @@
-"""Offline closed loop through the thrust allocator and the actuated CyberShip II (issue 9).
+"""Offline closed loop through the thrust allocator and the actuated CyberShip II.
 
 The loop of :func:`simulate_actuated` is the lab-vessel stack without DDS: at each control
 step the controller maps the measurement to a body wrench, :class:`ThrustAllocator` turns it
@@ -388,7 +388,8 @@ def _f(x: float | None, digits: int = 3) -> str:
     return f"{x:.{digits}g}"
 
 
-#: The heading a vessel that lost an actuator should still hold [rad] (issue 22's target).
+#: The heading a vessel that lost an actuator should still hold [rad] (the target for actuator
+#: faults, docs/nodes.md#actuator-faults).
 FAULT_HEADING_LIMIT_RAD = 0.05
 
 

@@ -1,4 +1,4 @@
-"""Offline closed loop through a sensor model and (optionally) the state observer (issue 11).
+"""Offline closed loop through a sensor model and (optionally) the state observer.
 
 :func:`simulate_sensed` is the ``usv_simulator`` (sensor on) -> ``usv_observer`` ->
 ``usv_controller`` chain without DDS, in simulated time:

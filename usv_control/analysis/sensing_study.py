@@ -42,7 +42,7 @@ FACTORS: dict[str, str] = {
     "dropouts": "dropouts (fraction lost / outage length)",
     "observer": "state observer",
 }
-#: Allowed settling-time degradation against the ideal run (the issue's 1.5x).
+#: Allowed settling-time degradation against the ideal run (1.5x, docs/sensing_study.md).
 SETTLING_TOLERANCE = 1.5
 
 

@@ -1,4 +1,4 @@
 """Applications behind the ``usv`` command: offline experiment, bringup, DDS demo, bag commands.
 
-The top layer: may import every other layer; nothing imports it.
+Its place in the layering: docs/architecture.md (checked by test/test_layering.py).
 """

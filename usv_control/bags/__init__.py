@@ -1,4 +1,6 @@
 """Bags: rosbag2/MCAP writing, recovery and scanning, info, run logs from bags, export, replay.
 
-Imports the core, ``config`` and ``usv_msgs_py``; rclpy only in ``replay``; never nodes or apps.
+rclpy only in ``replay``.
+
+Its place in the layering: docs/architecture.md (checked by test/test_layering.py).
 """

@@ -1,4 +1,6 @@
 """Control core: fractional operators, RBF estimator, sliding-mode laws, references, bounds.
 
-Pure numpy/scipy; imports only ``usv_control.params`` and ``usv_sim`` (never rclpy, nodes or apps).
+Pure numpy/scipy.
+
+Its place in the layering: docs/architecture.md (checked by test/test_layering.py).
 """

@@ -1,7 +1,8 @@
 """State estimation: an EKF of pose, body velocity and force bias on the CyberShip II model.
 
-Pure numpy; imports ``usv_control.params`` and ``usv_sim`` only (never rclpy, nodes or apps).
-Method, tuning and time handling: ``docs/observer.md``.
+Pure numpy. Method, tuning and time handling: ``docs/observer.md``.
+
+Its place in the layering: docs/architecture.md (checked by test/test_layering.py).
 """
 
 from usv_control.estimation.model import NX, ProcessModel

@@ -1,4 +1,4 @@
-"""``usv study sensing``: how each controller degrades with real measurements (issue 11).
+"""``usv study sensing``: how each controller degrades with real measurements.
 
 Wiring only: load the study file, plan the runs, run them through an executor (both cores by
 default) with a progress line per finished run on stderr, then write ``results.json``,
