@@ -144,3 +144,41 @@ def test_core_imports_with_ros_blocked():
             "print(len(sys.modules))\n")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
+
+
+def import_cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Every module import cycle of ``graph`` (module -> modules it imports), each once."""
+    found: list[list[str]] = []
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+
+    def visit(v: str, path: list[str]) -> None:
+        state[v] = 1
+        for w in sorted(graph.get(v, ())):
+            if state.get(w) == 1:
+                cycle = path[path.index(w):]
+                if not any(set(cycle) == set(c) for c in found):
+                    found.append(cycle)
+            elif w not in state:
+                visit(w, path + [w])
+        state[v] = 2
+
+    for v in sorted(graph):
+        if v not in state:
+            visit(v, [v])
+    return found
+
+
+def test_no_module_import_cycles():
+    """Also inside one layer (e.g. two analysis modules importing each other, even from inside
+    functions): each concept sits below the ones that use it."""
+    mods = modules()
+    graph = {name: {m for m in imports_of(name, path) if m in mods and m != name}
+             for name, path in mods.items()}
+    cycles = import_cycles(graph)
+    assert not cycles, "\n".join(" -> ".join(c + [c[0]]) for c in cycles)
+
+
+def test_the_cycle_finder_by_hand():
+    assert import_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+    assert import_cycles({"a": {"b"}, "b": set()}) == []
+    assert len(import_cycles({"a": {"b"}, "b": {"a"}, "c": {"d"}, "d": {"c"}})) == 2

@@ -19,12 +19,12 @@ from pathlib import Path
 import numpy as np
 
 from usv_control.analysis.batch import BatchStep, LogRecorder, StepProgress
-from usv_control.analysis.fixed_time import max_accelerations, minimum_time_s
 from usv_control.analysis.metrics import control_energy, total_variation
 from usv_control.analysis.runlog import RunLog
 from usv_control.control.allocation import AllocatorConfig, ThrustAllocator
 from usv_control.control.controllers import ControllerConfig, make_controller
 from usv_control.control.trajectories import Reference
+from usv_control.control.vessel_bounds import capability, max_accelerations, minimum_time_s
 from usv_sim.actuated import ActuatedSimulation
 from usv_sim.actuators import CyberShip2ActuatorParams, CyberShip2Actuators
 from usv_sim.cybership2 import CyberShip2
@@ -203,30 +203,6 @@ def unavailable_now(t: float, faults: Sequence[ActuatorFault], values: np.ndarra
     """
     return {f.index: (0.0 if f.kind is FaultKind.ZERO else float(values[f.index]))
             for f in faults if t >= f.at_s - 1e-12}
-
-
-def capability(actuators: CyberShip2ActuatorParams, u: float = 0.0,
-               unavailable: Mapping[int, float] | None = None) -> np.ndarray:
-    """Largest ``|X|, |Y|, |N|`` [N, N, N m] met exactly alone at surge speed ``u`` (static).
-
-    Per axis the larger of both signs of the largest request along that axis alone (the other
-    components zero) that the static allocation meets (bisection to 1e-4 relative), as in
-    docs/actuators.md's capability table; ``unavailable``: actuators out of service, pinned at
-    their values (:meth:`ThrustAllocator.set_unavailable`).
-    """
-    alloc = ThrustAllocator(CyberShip2Actuators(actuators))
-    alloc.set_unavailable(unavailable or {})
-    out = np.zeros(3)
-    for i in range(3):
-        for sign in (1.0, -1.0):
-            lo, hi = 0.0, 50.0
-            while hi - lo > 1e-4 * hi:
-                mid = 0.5 * (lo + hi)
-                request = np.zeros(3)
-                request[i] = sign * mid
-                lo, hi = (mid, hi) if alloc.allocate(request, u).feasible else (lo, mid)
-            out[i] = max(out[i], lo)
-    return out
 
 
 @dataclass(frozen=True)

@@ -29,7 +29,6 @@ headings [rad], body velocities FRD [m/s, m/s, rad/s].
 
 from __future__ import annotations
 
-import itertools
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -43,6 +42,7 @@ from usv_control.control.allocation import AllocatorConfig
 from usv_control.control.bounds import reaching_time_bound, total_time_bound
 from usv_control.control.controllers import ControllerConfig
 from usv_control.control.trajectories import Reference
+from usv_control.control.vessel_bounds import max_accelerations, minimum_time_s
 from usv_sim.actuators import CyberShip2ActuatorParams
 from usv_sim.cybership2 import CyberShip2
 from usv_sim.parameters import parameter_set
@@ -150,51 +150,6 @@ def sample_starts(n: int, seed: int, sampling: StartSampling, x_r0: Sequence[flo
 
 # ---------------------------------------------------------------------------------------------
 # physical minimum time under force limits
-
-
-def max_accelerations(M: np.ndarray, limits: Sequence[float]) -> tuple[float, float]:
-    """Largest planar [m/s^2] and yaw [rad/s^2] acceleration at rest under ``|tau| <= limits``.
-
-    At rest the body acceleration is ``M^-1 tau`` (no Coriolis, no damping); both magnitudes are
-    convex in ``tau``, so their maxima over the box lie at its corners. The planar magnitude is
-    frame-independent (the rotation to NED keeps it).
-
-    Args:
-        M: Inertia matrix (rigid body plus added mass), ``(3, 3)``.
-        limits: ``[X_max N, Y_max N, N_max N m]``, each > 0.
-    """
-    lim = np.asarray(limits, dtype=float)
-    if lim.shape != (3,) or not np.all(lim > 0):
-        raise ValueError(f"limits must be 3 positive numbers, got {limits}")
-    inv = np.linalg.inv(np.asarray(M, dtype=float))
-    a_xy = a_psi = 0.0
-    for signs in itertools.product((-1.0, 1.0), repeat=3):
-        acc = inv @ (lim * np.array(signs))
-        a_xy = max(a_xy, math.hypot(acc[0], acc[1]))
-        a_psi = max(a_psi, abs(acc[2]))
-    return a_xy, a_psi
-
-
-def minimum_time_s(distance_m: np.ndarray | float, heading_rad: np.ndarray | float,
-                   a_xy: float, a_psi: float) -> np.ndarray:
-    """Rest-to-rest bang-bang time: ``max(2 sqrt(d / a_xy), 2 sqrt(|dpsi| / a_psi))`` [s].
-
-    A point mass that starts and ends at rest and may accelerate by at most ``a`` covers ``d``
-    fastest by accelerating for half the time and braking for the other half:
-    ``d = 2 (a/2) (T/2)^2``, so ``T = 2 sqrt(d / a)``; translation and rotation may overlap, so
-    the larger of the two. Damping, the disturbance, the time to turn the hull and the moving
-    reference are ignored, so this is an idealised lower reference, not the plant's exact
-    minimum time.
-
-    Args:
-        distance_m: Planar distance(s) to cover [m].
-        heading_rad: Heading change(s) [rad].
-        a_xy: Largest planar acceleration [m/s^2] (:func:`max_accelerations`).
-        a_psi: Largest yaw acceleration [rad/s^2].
-    """
-    d = np.maximum(np.asarray(distance_m, dtype=float), 0.0)
-    p = np.abs(np.asarray(heading_rad, dtype=float))
-    return np.maximum(2.0 * np.sqrt(d / a_xy), 2.0 * np.sqrt(p / a_psi))
 
 
 # ---------------------------------------------------------------------------------------------

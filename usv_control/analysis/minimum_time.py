@@ -1104,7 +1104,7 @@ _CAPABILITY: dict[CyberShip2ActuatorParams, np.ndarray] = {}
 
 def capability_at_rest(actuators: CyberShip2ActuatorParams) -> np.ndarray:
     """:func:`usv_control.analysis.actuated.capability` at rest, once per actuator set."""
-    from usv_control.analysis.actuated import capability
+    from usv_control.control.vessel_bounds import capability
 
     if actuators not in _CAPABILITY:
         _CAPABILITY[actuators] = capability(actuators)
@@ -1121,7 +1121,7 @@ def capability_box_time(eta0: np.ndarray, x_r0: np.ndarray, plant: str,
     per-axis capability ``limits`` [N, N, N m] (default: at rest,
     :func:`usv_control.analysis.actuated.capability`).
     """
-    from usv_control.analysis.fixed_time import max_accelerations, minimum_time_s
+    from usv_control.control.vessel_bounds import max_accelerations, minimum_time_s
 
     lim = capability_at_rest(actuators) if limits is None else limits
     a_xy, a_psi = max_accelerations(CyberShip2(parameter_set(plant)).M, lim)
