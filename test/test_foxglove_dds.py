@@ -59,7 +59,7 @@ def live_run(tmp_path_factory):
             cwd=REPO, env=ros_env(DOMAIN, tmp), stdout=sink, stderr=subprocess.STDOUT)
     try:
         client = FoxgloveClient(f"ws://127.0.0.1:{port}", timeout_s=120)
-        client.want("/odom", "/hull_marker")
+        client.want("/odom", "/hull_marker", "/vessel_trail")
         # "did it happen at all": a generous deadline, never a judged duration
         done = client.pump_until(lambda g: _distinct_stamps(g.messages.get("/odom", []))
                                  >= ODOM_WANTED
@@ -134,6 +134,20 @@ def test_the_hull_marker_is_the_vessel_to_scale_at_a_recorded_pose(live_run):
         assert sorted(np.round(pts[:, 1], 12)) == sorted(np.round(-pts[:, 1], 12))
     # the same markers are on the ROS graph (the recorder took them)
     assert read_bag(bag, topics={"/hull_marker"})["/hull_marker"]
+    # the trail: recorded poses, in time order, the newest one where the hull was drawn
+    trails = [ts.deserialize_cdr(p, "nav_msgs/msg/Path")
+              for _, p in got.messages.get("/vessel_trail", [])]
+    assert trails, "no trail"
+    marker_stamps = {_stamp(m) for m in markers}
+    for trail in trails:
+        stamps = [_stamp(p) for p in trail.poses]
+        assert stamps == sorted(stamps) and all(s in poses for s in stamps)
+        assert stamps[-1] == _stamp(trail) and trail.header.frame_id == "odom"
+        last = trail.poses[-1].pose
+        assert (last.position.x, last.position.y) == (poses[stamps[-1]].position.x,
+                                                      poses[stamps[-1]].position.y)
+    assert any(_stamp(t) in marker_stamps for t in trails)
+    assert max(len(t.poses) for t in trails) > 1
 
 
 def _field(msg, path: str):

@@ -391,7 +391,12 @@ class FoxgloveNodeConfig:
     hull_pose_topic: str = param("odom", "nav_msgs/Odometry the hull marker follows")
     hull_marker_topic: str = param("hull_marker", "topic of the visualization_msgs/Marker "
                                    "hull outline (also served to Foxglove)")
-    hull_rate_hz: float = param(10.0, "hull markers a second at most [Hz, wall]", 0.1, 1000.0)
+    hull_rate_hz: float = param(10.0, "hull markers (and trail points) a second at most [Hz, "
+                                "wall]", 0.1, 1000.0)
+    trail_topic: str = param("vessel_trail", "topic of the nav_msgs/Path of the vessel's recent "
+                             "poses (also served to Foxglove)")
+    trail_length_s: float = param(30.0, "how much of the vessel's track the trail keeps [s, at "
+                                  "hull_rate_hz]", 0.1, 3600.0)
     hull_length_m: float = param(1.255, "hull length overall [m] (CyberShip II)", 0.0, 1e3,
                                  open_low=True)
     hull_beam_m: float = param(0.29, "hull beam [m] (CyberShip II)", 0.0, 1e3, open_low=True)

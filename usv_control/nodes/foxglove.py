@@ -15,7 +15,9 @@ vessel or simulation with no conversion:
   not per published one; the bag is recorded elsewhere and never decimated;
 * it draws the vessel: a ``visualization_msgs/Marker`` hull outline to scale
   (``hull_length_m`` x ``hull_beam_m``) at the pose of ``hull_pose_topic``, published on
-  ``hull_marker_topic`` (for RViz or a ``foxglove_bridge``) and served on the same channel.
+  ``hull_marker_topic`` (for RViz or a ``foxglove_bridge``) and served on the same channel,
+  and its trail, a ``nav_msgs/Path`` of the last ``trail_length_s`` of those poses on
+  ``trail_topic``.
 
 The server binds ``host:port``, 127.0.0.1:8765 by default (this computer only; docs/live_view.md
 says how to reach a robot through an SSH tunnel). Run ``usv_foxglove`` or
@@ -27,12 +29,15 @@ from __future__ import annotations
 
 import sys
 import threading
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
 import foxglove
 from foxglove import Capability, Channel, Schema, ServerListener
+from geometry_msgs.msg import PoseStamped
 from nav_msgs.msg import Odometry
+from nav_msgs.msg import Path as PathMsg
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidHandle
 from rclpy.node import Node
@@ -61,6 +66,10 @@ MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 
 #: How often the ROS subscriptions follow what the clients watch [s, wall].
 _SYNC_PERIOD_S = 0.05
+
+
+def _stamp_ns(msg: PoseStamped) -> int:
+    return msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
 
 
 def _never(_data: bytes) -> None:
@@ -155,6 +164,11 @@ class FoxgloveNode(Node):
             self._hull_topic = self.resolve_topic_name(cfg.hull_marker_topic)
             self._hull_pub = self.create_publisher(Marker, cfg.hull_marker_topic, MARKER_QOS)
             self._hull_channel = self._channel(self._hull_topic, "visualization_msgs/msg/Marker")
+            self._trail_topic = self.resolve_topic_name(cfg.trail_topic)
+            self._trail_pub = self.create_publisher(PathMsg, cfg.trail_topic, MARKER_QOS)
+            self._trail_channel = self._channel(self._trail_topic, "nav_msgs/msg/Path")
+            self._trail: deque[PoseStamped] = deque(
+                maxlen=max(2, round(cfg.trail_length_s * cfg.hull_rate_hz)))
         steady = Clock(clock_type=ClockType.STEADY_TIME)  # no /clock needed for any of them
         self.create_timer(cfg.discovery_period_s, self.discover, clock=steady)
         self.create_timer(_SYNC_PERIOD_S, self.sync, clock=steady)
@@ -186,7 +200,7 @@ class FoxgloveNode(Node):
                 self._refused.add(topic)
                 self.get_logger().warning(f"not serving {topic}: {reason}")
         for topic, msgtype in served.items():
-            if topic not in self._channels and topic != self._hull_topic:
+            if topic not in self._channels and topic not in self._drawn():
                 self._channel(topic, msgtype)
                 self.get_logger().info(f"serving {topic} [{msgtype}]")
 
@@ -203,7 +217,7 @@ class FoxgloveNode(Node):
                 sub_node = self._sampler if self._sampling else self
                 sub_node.destroy_subscription(sub)
         for topic in watched:
-            if topic in self._taps or topic not in self._types or topic == self._hull_topic:
+            if topic in self._taps or topic not in self._types or topic in self._drawn():
                 continue
             infos = self.get_publishers_info_by_topic(topic)
             if not infos:
@@ -220,7 +234,9 @@ class FoxgloveNode(Node):
                     msg_class, topic, self._forwarder(self._channels[topic]),
                     subscription_profile(choice), raw=True)
         if self._hull_topic is not None:
-            wanted = self._hull_topic in watched or self._hull_pub.get_subscription_count() > 0
+            wanted = (self._hull_topic in watched or self._trail_topic in watched
+                      or self._hull_pub.get_subscription_count() > 0
+                      or self._trail_pub.get_subscription_count() > 0)
             if wanted and self._hull_tap is None:
                 self._hull_tap = self._sampler.create_subscription(
                     Odometry, self.config.hull_pose_topic, _never,
@@ -252,17 +268,29 @@ class FoxgloveNode(Node):
 
     # ------------------------------------------------------------------------------ hull
 
+    def _drawn(self) -> tuple[str, ...]:
+        """Topics this node draws itself (not taken from the graph)."""
+        return () if self._hull_topic is None else (self._hull_topic, self._trail_topic)
+
     def _draw_hull(self) -> None:
-        """Hull timer: the newest odometry (if a new one came) as a hull marker."""
+        """Hull timer: the newest odometry (if a new one came) as a hull marker and a trail."""
         data = None if self._hull_tap is None else _take(self._hull_tap)
         if data is None:
             return
+        odometry = deserialize_message(data, Odometry)
         try:
-            marker = hull_marker(deserialize_message(data, Odometry), self._outline)
+            marker = hull_marker(odometry, self._outline)
         except ValueError:
             return
         self._hull_pub.publish(marker)
         self._log(self._hull_channel, serialize_message(marker))
+        point = PoseStamped(header=odometry.header, pose=odometry.pose.pose)
+        if self._trail and _stamp_ns(point) < _stamp_ns(self._trail[-1]):
+            self._trail.clear()  # time went back: a new run
+        self._trail.append(point)
+        trail = PathMsg(header=odometry.header, poses=list(self._trail))
+        self._trail_pub.publish(trail)
+        self._log(self._trail_channel, serialize_message(trail))
 
     def destroy_node(self) -> None:
         """Stop the server (clients are disconnected), then the nodes."""

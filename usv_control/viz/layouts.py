@@ -4,8 +4,9 @@ Both show the same signals of one vessel's stack in the root namespace (:data:`P
 position and heading errors, the commanded and the applied wrench (their gap is the
 actuators' saturation: the limits are parameters, not a topic), the sliding variable s, the
 RBF estimate f̂ against the simulator's lumped uncertainty f_u, and the actuator commands; the
-Foxglove one adds a 3D view in ``odom`` (vessel pose, hull outline, reference path) and the
-diagnostics. Time is each message's ``header.stamp`` (simulated time in a lockstep run).
+Foxglove one adds a 3D view in ``odom`` (vessel pose, hull outline, its trail, the reference
+path) and the diagnostics. Time is each message's ``header.stamp`` (simulated time in a
+lockstep run).
 
 ``python -m usv_control.viz.layouts`` (``make docs``) writes the files from this module;
 ``--check`` fails when the committed files differ. :func:`referenced_fields` lists every
@@ -101,7 +102,7 @@ PLOTS: tuple[tuple[str, str, tuple[Series, ...]], ...] = (
 )
 #: What the Foxglove 3D view draws (topic -> message type), in the ``odom`` frame.
 SCENE_TOPICS = {"/odom": "nav_msgs/msg/Odometry", "/hull_marker": "visualization_msgs/msg/Marker",
-                "/reference_path": "nav_msgs/msg/Path"}
+                "/vessel_trail": "nav_msgs/msg/Path", "/reference_path": "nav_msgs/msg/Path"}
 DIAGNOSTICS_TOPIC = "/diagnostics"
 WORLD_FRAME = "odom"
 
@@ -127,6 +128,8 @@ def foxglove_layout() -> str:
         follow_tf=WORLD_FRAME,
         topics={"/odom": fl.BaseRendererPoseTopicSettings(visible=True, type="arrow"),
                 "/hull_marker": fl.BaseRendererRosMarkerTopicSettings(visible=True),
+                "/vessel_trail": fl.BaseRendererPosesTopicSettings(visible=True, type="line",
+                                                                   line_width=0.01),
                 "/reference_path": fl.BaseRendererPosesTopicSettings(visible=True,
                                                                      type="line")}))
     diagnostics = fl.DiagnosticsSummaryPanel(
