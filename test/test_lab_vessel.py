@@ -29,9 +29,9 @@ def _capability_by_slsqp() -> np.ndarray:
     """Largest |X|, |Y|, |N| met alone at rest, by a second method: SLSQP on the force model.
 
     Per axis and sign, maximise that component of ``CyberShip2Actuators.wrench`` over the
-    actuator box with the other two components held at zero, from 30 seeded starts (the
-    problem is not convex); the project computes it by bisection on the allocator's
-    feasibility instead.
+    actuator box with the other two components held at zero, from 10 seeded starts (the
+    problem is not convex; 6, 10 and 30 starts give the same optimum here); the project computes
+    it by bisection on the allocator's feasibility instead.
     """
     from scipy.optimize import minimize
 
@@ -45,7 +45,7 @@ def _capability_by_slsqp() -> np.ndarray:
         others = [j for j in range(3) if j != i]
         cons = [{"type": "eq", "fun": lambda x, j=j: model.wrench(x, 0.0)[j]} for j in others]
         for sign in (1.0, -1.0):
-            for _ in range(30):
+            for _ in range(10):
                 r = minimize(lambda x, i=i, sign=sign: -sign * model.wrench(x, 0.0)[i],
                              lo + rng.random(5) * (hi - lo), method="SLSQP",
                              bounds=list(zip(lo, hi)), constraints=cons,
