@@ -73,7 +73,13 @@ from usv_control.config.nodes import (
     allocator_settings,
 )
 from usv_control.control.allocation import ThrustAllocator
-from usv_control.nodes.common import ParameterSet, analysis_publisher, publish_status, run_node
+from usv_control.nodes.common import (
+    ParameterSet,
+    analysis_publisher,
+    heard_by_all,
+    publish_status,
+    run_node,
+)
 from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError
 from usv_msgs_py.conventions import InvalidMessage
@@ -124,7 +130,8 @@ class AllocatorNode(ManagedNode):
                          "timeouts": 0, "commands": 0, "invalid_odometry": 0, "activations": 0,
                          "stale_odometry": 0, "fault_reports": 0, "invalid_faults": 0,
                          "held_requests": 0, "skipped_states": 0, "held_outputs": 0}
-        self._pending: tuple | None = None  # lockstep: an output held until it can be heard
+        self._pending: tuple | None = None  # lockstep: the first output, until it can be heard
+        self._heard = False  # lockstep: the first output went out (every subscriber matched)
         self._flush_timer = None
         self._lockstep = False
         self._states: deque[tuple[int, float]] = deque()  # lockstep: (stamp ns, u) unanswered
@@ -243,7 +250,7 @@ class AllocatorNode(ManagedNode):
         self._wrench_sub = self.create_subscription(Wrench, "cmd_wrench", self._on_wrench,
                                                     COMMAND_QOS)
         self._timeout_timer = self.create_timer(self.config.rate_window_s, self._on_timer)
-        self._pending = None
+        self._pending, self._heard = None, False
         if self._lockstep:  # on the wall clock: /clock stands still while the loop waits
             self._flush_timer = self.create_timer(0.01, self._flush_pending,
                                                   clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -405,13 +412,15 @@ class AllocatorNode(ManagedNode):
         """Send ``command`` (first: a lockstep vessel waits for it) and its achieved wrench."""
         if achieved is None:
             achieved = self._model.wrench(command, self._u if u is None else u)
-        if hold and self._lockstep and not self._heard():
-            # a command sent before the simulator's subscription is matched is lost, and the
-            # lockstep loop would stall on a state already answered: hold it (_flush_pending)
-            if self._pending is None:
-                self.counters["held_outputs"] += 1
-            self._pending = (command, now, achieved, u)
-            return
+        if hold and self._lockstep and not self._heard:
+            if not heard_by_all(self, self._cmd_pub):
+                # a first command sent before the simulator's subscription is matched is lost,
+                # and the lockstep loop would stall on a state already answered: hold it
+                if self._pending is None:
+                    self.counters["held_outputs"] += 1
+                self._pending = (command, now, achieved, u)
+                return
+            self._heard = True  # a start gate: later subscribers do not hold the loop
         stamp = max(now, 0.0)
         self._cmd_pub.publish(joint_state_from_actuators(command, stamp,
                                                          convention=self._frames))
@@ -422,14 +431,9 @@ class AllocatorNode(ManagedNode):
         self._last_command_time = now
         self.counters["commands"] += 1
 
-    def _heard(self) -> bool:
-        """Every actuator_commands subscriber the graph knows is matched (and at least one)."""
-        known = self.count_subscribers(self._cmd_pub.topic_name)
-        return self._cmd_pub.get_subscription_count() >= max(1, known)
-
     def _flush_pending(self) -> None:
-        """Steady timer: send the held lockstep output once it can be heard."""
-        if self._pending is not None and self._active and self._heard():
+        """Steady timer: send the held first lockstep output once it can be heard."""
+        if self._pending is not None and self._active and heard_by_all(self, self._cmd_pub):
             pending, self._pending = self._pending, None
             self._publish(*pending)
 

@@ -35,8 +35,8 @@ from usv_control.nodes.managed import ManagedNode
 from usv_control.params import ParamError, ParamSpec
 from usv_sim.parameters import VesselModelError
 
-__all__ = ["EXECUTOR_ENV", "ParameterSet", "analysis_publisher", "executor_choice", "listened",
-           "make_executor", "publish_status", "run_node"]
+__all__ = ["EXECUTOR_ENV", "ParameterSet", "analysis_publisher", "executor_choice",
+           "heard_by_all", "listened", "make_executor", "publish_status", "run_node"]
 
 _TYPES = {float: ParameterType.PARAMETER_DOUBLE, int: ParameterType.PARAMETER_INTEGER,
           bool: ParameterType.PARAMETER_BOOL, str: ParameterType.PARAMETER_STRING,
@@ -362,6 +362,31 @@ def publish_status(node: Node, publisher: Any, message: str, level: int,
     array = DiagnosticArray(status=[status])
     array.header.stamp = seconds_to_time(max(stamp_s, 0.0))
     publisher.publish(array)
+
+
+def heard_by_all(node: Node, publisher: Any, at_least: int = 1) -> bool:
+    """Whether every subscription of the graph that ``publisher`` can serve is matched.
+
+    And at least ``at_least`` are: a lockstep start gate. A message published before a
+    subscription is matched is lost to it; counting only matched subscriptions would let a
+    viewer or a recorder make up the number while the one that matters is still unmatched.
+    Subscriptions the publisher can never serve (a transient-local reader of a volatile
+    writer, a reliable reader of a best-effort one) are not waited for.
+    """
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    offered = publisher.qos_profile
+    known = 0
+    for info in node.get_subscriptions_info_by_topic(publisher.topic_name):
+        wanted = info.qos_profile
+        if (offered.durability == DurabilityPolicy.VOLATILE
+                and wanted.durability == DurabilityPolicy.TRANSIENT_LOCAL):
+            continue
+        if (offered.reliability == ReliabilityPolicy.BEST_EFFORT
+                and wanted.reliability == ReliabilityPolicy.RELIABLE):
+            continue
+        known += 1
+    return publisher.get_subscription_count() >= max(at_least, known)
 
 
 def listened(publisher: Any) -> bool:

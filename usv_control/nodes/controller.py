@@ -65,6 +65,7 @@ from usv_control.control.trajectories import SampledReference
 from usv_control.nodes.common import (
     ParameterSet,
     analysis_publisher,
+    heard_by_all,
     listened,
     publish_status,
     run_node,
@@ -484,12 +485,9 @@ class ControllerNode(ManagedNode):
         In lockstep with feedback also an achieved-wrench publisher (every step waits for it).
         """
         cfg = self.config
-        if cfg.min_command_subscribers > 0:
-            # every cmd_wrench subscriber the graph knows must be matched too: a viewer or an
-            # observer may make up the count while the simulator is still unmatched
-            known = self.count_subscribers(self._cmd_pub.topic_name)
-            if self._cmd_pub.get_subscription_count() < max(cfg.min_command_subscribers, known):
-                return False
+        if cfg.min_command_subscribers > 0 and not heard_by_all(
+                self, self._cmd_pub, cfg.min_command_subscribers):
+            return False  # every cmd_wrench subscriber the graph knows, matched too
         if self._sync_achieved and self._achieved_sub.get_publisher_count() < 1:
             return False
         return all(p.get_subscription_count() >= cfg.min_diagnostics_subscribers
