@@ -206,8 +206,12 @@ def test_allocator_drives_the_actuated_simulator(tmp_path: Path) -> None:
         assert _rel(_tau(first), STEADY) > 0.5  # the servos really started from rest
         assert 2.0 < settled < 5.0  # about 14 servo time constants (offline: 3.5 s)
         assert loop.counter("timeouts") == 0
-        # the allocator's own estimate: the request, met exactly at every step
-        assert max(_rel(_tau(m), STEADY) for m in loop.achieved) < 1e-6
+        # the allocator's own estimate: the request, met exactly at every step once its rate
+        # limits let it (this allocator runs on the wall clock: a request that comes soon after
+        # the activation is met over a few rate windows from zero; _check_rates below)
+        errors = [_rel(_tau(m), STEADY) for m in loop.achieved]
+        met = next(i for i, e in enumerate(errors) if e < 1e-6)
+        assert max(errors[met:]) < 1e-6 and met < 0.1 * len(errors)
         assert loop.counter("infeasible") == 0 and loop.counter("feasible") > 300
 
         # the simulator's applied wrench is the force model of its actuator states
